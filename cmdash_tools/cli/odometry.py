@@ -1,0 +1,1 @@
+"""(commands of this workflow are added here)"""

@@ -1,0 +1,1 @@
+"""One reader and one writer per format of docs/formats.md, validating at the boundary."""

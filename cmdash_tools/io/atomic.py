@@ -1,0 +1,106 @@
+"""Atomic writes: write to a temporary name beside the target, then rename into place."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from ..errors import DataError
+
+
+def check_output(path: str | Path, force: bool) -> Path:
+    """Refuse to overwrite an existing output unless `force`."""
+    path = Path(path)
+    if path.exists() and not force:
+        raise DataError(path, "already exists (use --force to overwrite)")
+    return path
+
+
+def write_bytes(path: str | Path, data: bytes) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def write_text(path: str | Path, text: str) -> None:
+    write_bytes(path, text.encode())
+
+
+def write_json(path: str | Path, obj) -> None:
+    write_text(path, json.dumps(obj, indent=1, default=_json_default) + "\n")
+
+
+def _json_default(o):
+    import numpy as np
+
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def read_json(path: str | Path, expected_format: str | None = None) -> dict:
+    """Read a JSON file; with `expected_format`, check its `format` string."""
+    path = Path(path)
+    try:
+        obj = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise DataError(path, "no such file") from None
+    except IsADirectoryError:
+        raise DataError(path, "is a folder, expected a JSON file") from None
+    except UnicodeDecodeError:
+        raise DataError(path, "not a text file") from None
+    except json.JSONDecodeError as e:
+        raise DataError(path, f"not valid JSON ({e.msg} at line {e.lineno})") from None
+    if expected_format is not None:
+        if not isinstance(obj, dict):
+            raise DataError(path, f"expected a JSON object with format {expected_format!r}")
+        fmt = obj.get("format")
+        if fmt != expected_format:
+            raise DataError(path, f"unknown format {fmt!r}, expected {expected_format!r}")
+    return obj
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | Path, force: bool = False):
+    """Yield a temporary folder that replaces `path` when the block succeeds, and vanishes otherwise.
+
+    `path` may exist already when `force` is given (it is replaced whole); the block may read the
+    old contents while it runs, which is how `-o` can name the same bundle as `--tables`.
+    """
+    path = Path(path)
+    check_output(path, force)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = None
+    if path.exists():
+        old = path.with_name(f".{path.name}.old.{os.getpid()}")
+        os.replace(path, old)
+    os.replace(tmp, path)
+    if old is not None:
+        if old.is_dir():
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            old.unlink()

@@ -1,0 +1,243 @@
+"""Image sets, `cmdash-imageset/1`: a folder with set.json, frames/ (Y, U, V in the PNG's R, G, B) and masks/.
+
+Frames come back as H x W x 3 uint8 arrays in Y, U, V order; masks as H x W uint8 class indices.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..errors import DataError
+from ..model.camera import Camera, camera_from_dict
+from ..model.classes import CANONICAL_CLASSES
+from .atomic import atomic_dir, read_json, write_json
+
+FORMAT = "cmdash-imageset/1"
+KINDS = ("field", "uniform")
+
+
+@dataclass
+class FrameRecord:
+    """One frame's entry in set.json. `extra` keeps keys this version does not know, for round trips."""
+
+    id: str
+    image: str
+    mask: str | None = None
+    surface: str | None = None
+    camera_pose: np.ndarray | None = None  # T_robot_camera, 4x4, mm
+    robot_pose: list | None = None
+    truth: dict | None = None
+    extra: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        d = {"id": self.id, "image": self.image}
+        if self.mask is not None:
+            d["mask"] = self.mask
+        if self.surface is not None:
+            d["surface"] = self.surface
+        if self.camera_pose is not None:
+            d["camera_pose"] = np.asarray(self.camera_pose, float).tolist()
+        if self.robot_pose is not None:
+            d["robot_pose"] = [float(x) for x in self.robot_pose]
+        if self.truth is not None:
+            d["truth"] = self.truth
+        d.update(self.extra)
+        return d
+
+
+def read_png(path: Path, channels: int) -> np.ndarray:
+    """An 8-bit PNG as H x W x 3 (R, G, B order, i.e. Y, U, V) or H x W; DataError on anything else."""
+    if not path.is_file():
+        raise DataError(path, "missing image file")
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise DataError(path, "not a readable image")
+    if img.dtype != np.uint8:
+        raise DataError(path, f"is {img.dtype} ({img.dtype.itemsize * 8}-bit), expected 8-bit")
+    got = 1 if img.ndim == 2 else img.shape[2]
+    if got != channels:
+        raise DataError(path, f"has {got} channel(s), expected {channels}")
+    if channels == 3:
+        img = np.ascontiguousarray(img[:, :, ::-1])
+    return img
+
+
+def write_png(path: Path, img: np.ndarray) -> None:
+    """Write an 8-bit frame (H x W x 3, Y/U/V stored as R/G/B) or mask (H x W)."""
+    img = np.asarray(img)
+    if img.dtype != np.uint8:
+        raise ValueError(f"{path}: image must be uint8, got {img.dtype}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    out = img[:, :, ::-1] if img.ndim == 3 else img
+    if not cv2.imwrite(str(path), np.ascontiguousarray(out)):
+        raise OSError(f"{path}: could not write PNG")
+
+
+class ImageSet:
+    """A loaded `cmdash-imageset/1` (set.json validated; frames read on demand and validated then)."""
+
+    def __init__(self, root: Path, meta: dict, frames: list[FrameRecord]):
+        self.root = root
+        self.meta = meta
+        self.frames = frames
+
+    # --- the set's header
+    @property
+    def kind(self) -> str:
+        return self.meta["kind"]
+
+    @property
+    def classes(self) -> list[str]:
+        return list(self.meta.get("classes", CANONICAL_CLASSES))
+
+    @property
+    def camera_dict(self) -> dict:
+        return dict(self.meta["camera"])
+
+    @property
+    def width(self) -> int:
+        return int(self.meta["camera"]["width"])
+
+    @property
+    def height(self) -> int:
+        return int(self.meta["camera"]["height"])
+
+    @property
+    def json_path(self) -> Path:
+        return self.root / "set.json"
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def camera(self, i: int) -> Camera:
+        """The camera of frame i, with its pose when the set gives one (else identity)."""
+        return camera_from_dict(self.meta["camera"], self.frames[i].camera_pose, self.json_path)
+
+    # --- pixels
+    def read_image(self, i: int) -> np.ndarray:
+        f = self.frames[i]
+        img = read_png(self.root / f.image, 3)
+        self._check_size(self.root / f.image, img)
+        return img
+
+    def has_masks(self) -> bool:
+        return bool(self.frames) and all(f.mask is not None for f in self.frames)
+
+    def read_mask(self, i: int) -> np.ndarray:
+        f = self.frames[i]
+        if f.mask is None:
+            raise DataError(self.json_path, f"frame {f.id} has no mask")
+        path = self.root / f.mask
+        m = read_png(path, 1)
+        self._check_size(path, m)
+        n = len(self.classes)
+        if int(m.max(initial=0)) >= n:
+            raise DataError(path, f"class index {int(m.max())} outside the set's {n} classes")
+        return m
+
+    def _check_size(self, path: Path, img: np.ndarray) -> None:
+        h, w = img.shape[:2]
+        if (w, h) != (self.width, self.height):
+            raise DataError(path, f"is {w}x{h}, set.json says {self.width}x{self.height}")
+
+    def require_kind(self, kind: str) -> None:
+        if self.kind != kind:
+            raise DataError(self.json_path, f"is a set of kind {self.kind!r}, this command needs kind {kind!r}")
+
+
+def load_imageset(path: str | Path) -> ImageSet:
+    """Read and validate set.json of the set at `path` (the folder, or set.json itself)."""
+    root = Path(path)
+    if root.name == "set.json":
+        root = root.parent
+    jp = root / "set.json"
+    if not root.exists():
+        raise DataError(root, "no such image set folder")
+    if not jp.is_file():
+        raise DataError(jp, "missing set.json (not a cmdash-imageset/1 folder)")
+    meta = read_json(jp, FORMAT)
+    if meta.get("kind") not in KINDS:
+        raise DataError(jp, f"unknown kind {meta.get('kind')!r}, expected one of {', '.join(KINDS)}")
+    cam = meta.get("camera")
+    if not isinstance(cam, dict):
+        raise DataError(jp, "missing camera entry")
+    for k in ("width", "height", "fx", "fy", "cx", "cy"):
+        if not isinstance(cam.get(k), (int, float)):
+            raise DataError(jp, f"camera entry lacks a number {k!r}")
+    classes = meta.get("classes", CANONICAL_CLASSES)
+    if not (isinstance(classes, list) and classes and all(isinstance(c, str) for c in classes)):
+        raise DataError(jp, "classes must be a non-empty list of names")
+    if len(set(classes)) != len(classes):
+        raise DataError(jp, "classes has duplicate names")
+    raw = meta.get("frames")
+    if not isinstance(raw, list):
+        raise DataError(jp, "missing frames list")
+    frames, seen = [], set()
+    known = {"id", "image", "mask", "surface", "camera_pose", "robot_pose", "truth"}
+    for k, fr in enumerate(raw):
+        if not isinstance(fr, dict) or not isinstance(fr.get("id"), str) or not isinstance(fr.get("image"), str):
+            raise DataError(jp, f"frame entry {k} needs string 'id' and 'image'")
+        if fr["id"] in seen:
+            raise DataError(jp, f"duplicate frame id {fr['id']!r}")
+        seen.add(fr["id"])
+        pose = fr.get("camera_pose")
+        if pose is not None:
+            pose = np.asarray(pose, dtype=float)
+            if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+                raise DataError(jp, f"frame {fr['id']}: camera_pose must be a finite 4x4 matrix")
+        rp = fr.get("robot_pose")
+        if rp is not None and (not isinstance(rp, list) or len(rp) != 3):
+            raise DataError(jp, f"frame {fr['id']}: robot_pose must be [x, y, theta]")
+        frames.append(FrameRecord(id=fr["id"], image=fr["image"], mask=fr.get("mask"), surface=fr.get("surface"),
+                                  camera_pose=pose, robot_pose=rp, truth=fr.get("truth"),
+                                  extra={k2: v for k2, v in fr.items() if k2 not in known}))
+    return ImageSet(root, {k: v for k, v in meta.items() if k != "frames"}, frames)
+
+
+class ImageSetWriter:
+    """Writes a set into a temporary folder and renames it into place when the block succeeds.
+
+    with ImageSetWriter(out, kind="field", camera=cam.intrinsics_dict(), force=False) as w:
+        w.add("000001", yuv, mask=mask, camera_pose=T, truth={...})
+    """
+
+    def __init__(self, out: str | Path, kind: str, camera: dict, classes: list[str] | None = None,
+                 force: bool = False, extra_meta: dict | None = None):
+        if kind not in KINDS:
+            raise ValueError(f"kind must be one of {KINDS}")
+        self.out = Path(out)
+        self.meta = {"format": FORMAT, "kind": kind, "camera": dict(camera),
+                     "classes": list(classes or CANONICAL_CLASSES)}
+        if extra_meta:
+            self.meta.update(copy.deepcopy(extra_meta))
+        self.force = force
+        self.frames: list[FrameRecord] = []
+        self._ctx = None
+        self.tmp: Path | None = None
+
+    def __enter__(self):
+        self._ctx = atomic_dir(self.out, self.force)
+        self.tmp = self._ctx.__enter__()
+        return self
+
+    def add(self, frame_id: str, image: np.ndarray, mask: np.ndarray | None = None, **meta) -> FrameRecord:
+        image = np.asarray(image)
+        if image.shape != (self.meta["camera"]["height"], self.meta["camera"]["width"], 3):
+            raise ValueError(f"frame {frame_id}: shape {image.shape} does not match the set's camera")
+        rec = FrameRecord(id=frame_id, image=f"frames/{frame_id}.png", **meta)
+        write_png(self.tmp / rec.image, image)
+        if mask is not None:
+            rec.mask = f"masks/{frame_id}.png"
+            write_png(self.tmp / rec.mask, np.asarray(mask, np.uint8))
+        self.frames.append(rec)
+        return rec
+
+    def __exit__(self, et, ev, tb):
+        if et is None:
+            write_json(self.tmp / "set.json", {**self.meta, "frames": [f.to_json() for f in self.frames]})
+        return self._ctx.__exit__(et, ev, tb)

@@ -1,0 +1,258 @@
+"""Deployable tables: the binary container (docs/formats.md, "Tables") and the bundle manifest.
+
+One binary table: a 32-byte little-endian header (magic "CMDT", version, kind, three dims, dtype,
+reserved, payload length, CRC-32 of the payload) followed by the payload. The dims are the payload
+array's C-order shape padded with 1s. A bundle is a folder of tables with one `manifest.json`
+(`cmdash-tables/1`) holding each table's file, kind, shape, checksum and provenance.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import shutil
+import struct
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..errors import DataError
+from .atomic import atomic_dir, read_json, write_bytes, write_json
+
+MAGIC = b"CMDT"
+VERSION = 1
+HEADER = struct.Struct("<4sHH3IHHII")
+assert HEADER.size == 32
+KINDS = {"radius": 1, "correction": 2, "colortable": 3, "odometry": 4, "kick": 5}
+KIND_NAMES = {v: k for k, v in KINDS.items()}
+DTYPES = {1: np.dtype("<u1"), 2: np.dtype("<u2"), 3: np.dtype("<i2"), 4: np.dtype("<f4")}
+DTYPE_CODES = {np.dtype("u1"): 1, np.dtype("u2"): 2, np.dtype("i2"): 3, np.dtype("f4"): 4}
+KIND_DTYPE = {"radius": 1, "correction": 1, "colortable": 1, "odometry": 4, "kick": 4}
+MANIFEST = "manifest.json"
+BUNDLE_FORMAT = "cmdash-tables/1"
+
+
+@dataclass
+class TableHeader:
+    version: int
+    kind: str
+    dims: tuple[int, int, int]
+    dtype: np.dtype
+    payload_length: int
+    crc32: int
+
+
+def encode_table(kind: str, array: np.ndarray) -> bytes:
+    """The bytes of one table of `kind` holding `array` (up to 3-D)."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown table kind {kind!r}")
+    a = np.ascontiguousarray(array, dtype=DTYPES[KIND_DTYPE[kind]])
+    if a.ndim > 3 or a.size == 0:
+        raise ValueError("a table holds a non-empty array of at most 3 dimensions")
+    dims = tuple(a.shape) + (1,) * (3 - a.ndim)
+    payload = a.tobytes()
+    return HEADER.pack(MAGIC, VERSION, KINDS[kind], *dims, KIND_DTYPE[kind], 0, len(payload),
+                       zlib.crc32(payload)) + payload
+
+
+def decode_table(data: bytes, source: str | Path, expected_kind: str | None = None) -> tuple[TableHeader, np.ndarray]:
+    """Check a table's bytes as the core's loader does; DataError naming `source` on any fault."""
+    if len(data) < HEADER.size:
+        raise DataError(source, f"too short for a table header ({len(data)} bytes)")
+    magic, version, kind, d0, d1, d2, dtype, reserved, length, crc = HEADER.unpack_from(data)
+    if magic != MAGIC:
+        raise DataError(source, "bad magic (not a cmdash table)")
+    if version != VERSION:
+        raise DataError(source, f"unsupported table version {version}")
+    if kind not in KIND_NAMES:
+        raise DataError(source, f"unknown table kind {kind}")
+    kname = KIND_NAMES[kind]
+    if expected_kind is not None and kname != expected_kind:
+        raise DataError(source, f"is a {kname} table, expected {expected_kind}")
+    if dtype != KIND_DTYPE[kname] or reserved != 0:
+        raise DataError(source, f"bad element type {dtype} for a {kname} table")
+    if len(data) - HEADER.size != length:
+        raise DataError(source, f"length {len(data) - HEADER.size} does not match the header's {length} (truncated?)")
+    dims = (d0, d1, d2)
+    if min(dims) == 0 or d0 * d1 * d2 * DTYPES[dtype].itemsize != length:
+        raise DataError(source, f"dimensions {dims} do not match the payload length {length}")
+    payload = data[HEADER.size:]
+    if zlib.crc32(payload) != crc:
+        raise DataError(source, "checksum mismatch (corrupted table)")
+    arr = np.frombuffer(payload, dtype=DTYPES[dtype]).reshape(dims)
+    while arr.ndim > 1 and arr.shape[-1] == 1:
+        arr = arr[..., 0]
+    return TableHeader(version, kname, dims, DTYPES[dtype], length, crc), arr
+
+
+def read_table(path: str | Path, expected_kind: str | None = None) -> tuple[TableHeader, np.ndarray]:
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise DataError(path, "no such table file") from None
+    except IsADirectoryError:
+        raise DataError(path, "is a folder, expected a table file") from None
+    return decode_table(data, path, expected_kind)
+
+
+def write_table(path: str | Path, kind: str, array: np.ndarray) -> bytes:
+    data = encode_table(kind, array)
+    write_bytes(path, data)
+    return data
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def dataset_hash(path: str | Path) -> str:
+    """A short hash of an input data set: its set.json (or the file itself)."""
+    p = Path(path)
+    target = p / "set.json" if p.is_dir() else p
+    try:
+        return _sha256(target.read_bytes())[:16]
+    except OSError:
+        return "unknown"
+
+
+class Bundle:
+    """A folder of tables with one manifest. Tables are checked when read."""
+
+    def __init__(self, root: Path, manifest: dict):
+        self.root = root
+        self.manifest = manifest
+
+    @property
+    def tables(self) -> dict:
+        return self.manifest["tables"]
+
+    def has(self, name: str) -> bool:
+        return name in self.tables
+
+    def path(self, name: str) -> Path:
+        if name not in self.tables:
+            raise DataError(self.root / MANIFEST, f"bundle has no {name!r} table")
+        return self.root / self.tables[name]["file"]
+
+    def raw(self, name: str) -> bytes:
+        p = self.path(name)
+        try:
+            return p.read_bytes()
+        except FileNotFoundError:
+            raise DataError(p, "table listed in the manifest is missing") from None
+
+    def read(self, name: str) -> np.ndarray:
+        entry = self.tables.get(name)
+        if entry is None:
+            raise DataError(self.root / MANIFEST, f"bundle has no {name!r} table")
+        return decode_table(self.raw(name), self.path(name), entry["kind"])[1]
+
+    def info(self, name: str) -> dict:
+        return self.tables[name]
+
+    def extra(self, name: str):
+        """A JSON document stored beside the tables (for example the fitted coefficients)."""
+        f = self.manifest.get("files", {}).get(name)
+        if f is None:
+            raise DataError(self.root / MANIFEST, f"bundle has no {name!r} file")
+        return read_json(self.root / f)
+
+
+def load_bundle(path: str | Path) -> Bundle:
+    root = Path(path)
+    if not root.is_dir():
+        raise DataError(root, "no such table bundle (expected a folder with manifest.json)")
+    m = read_json(root / MANIFEST, BUNDLE_FORMAT)
+    if not isinstance(m.get("tables"), dict):
+        raise DataError(root / MANIFEST, "manifest has no tables object")
+    return Bundle(root, m)
+
+
+class BundleWriter:
+    """Builds a complete bundle: the tables of `base` (if any) plus new ones, written atomically.
+
+    `-o` may name the same folder as `--tables`: the new bundle is assembled in a temporary folder
+    and swapped in whole.
+    """
+
+    def __init__(self, base: Bundle | None = None):
+        self.tables: dict[str, tuple[bytes, dict]] = {}
+        self.files: dict[str, tuple[str, object]] = {}
+        self.dirs: dict[str, Path] = {}
+        self.base_manifest = base.manifest if base else None
+        if base is not None:
+            for name, entry in base.tables.items():
+                self.tables[name] = (base.raw(name), dict(entry))
+            for name, fname in base.manifest.get("files", {}).items():
+                self.files[name] = (fname, read_json(base.root / fname))
+            if (base.root / "reports").is_dir():
+                self.dirs["reports"] = base.root / "reports"
+
+    def add_table(self, name: str, kind: str, array: np.ndarray, provenance: dict | None = None,
+                  file: str | None = None, **meta) -> None:
+        data = encode_table(kind, array)
+        a = np.asarray(array)
+        entry = {"file": file or f"{name}.cmt", "kind": kind, "shape": list(a.shape), "bytes": len(data),
+                 "crc32": zlib.crc32(data[HEADER.size:]), "sha256": _sha256(data),
+                 "provenance": {"tool": f"cmdash-tools {__version__}",
+                                "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+                                **(provenance or {})}}
+        entry.update(meta)
+        self.tables[name] = (data, entry)
+
+    def add_json(self, name: str, obj, file: str | None = None) -> None:
+        self.files[name] = (file or f"{name}.json", obj)
+
+    def add_dir(self, name: str, src: Path) -> None:
+        """A folder (a report) copied into the bundle under the relative path `name`."""
+        self.dirs[name] = Path(src)
+
+    def write(self, out: str | Path, force: bool = False) -> Path:
+        out = Path(out)
+        same = self.base_manifest is not None and out.exists()
+        with atomic_dir(out, force or same) as tmp:
+            for name, (data, entry) in self.tables.items():
+                (tmp / entry["file"]).write_bytes(data)
+            for name, (fname, obj) in self.files.items():
+                write_json(tmp / fname, obj)
+            for name, src in self.dirs.items():
+                shutil.copytree(src, tmp / name, dirs_exist_ok=True)
+            manifest = {"format": BUNDLE_FORMAT, "tool": f"cmdash-tools {__version__}",
+                        "updated": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+                        "tables": {n: e for n, (_, e) in self.tables.items()},
+                        "files": {n: f for n, (f, _) in self.files.items()}}
+            write_json(tmp / MANIFEST, manifest)
+        return out
+
+
+def inspect_path(path: str | Path) -> dict:
+    """Header and provenance of one table file, or a whole bundle's manifest with each table checked."""
+    p = Path(path)
+    if p.is_dir():
+        b = load_bundle(p)
+        out = {"bundle": str(p), "format": b.manifest["format"], "tables": {}, "files": b.manifest.get("files", {})}
+        for name, entry in b.tables.items():
+            h, _ = decode_table(b.raw(name), b.path(name), entry["kind"])
+            out["tables"][name] = {"file": entry["file"], "kind": h.kind, "dims": list(h.dims),
+                                   "dtype": str(h.dtype), "bytes": h.payload_length + HEADER.size,
+                                   "crc32": f"{h.crc32:08x}", "provenance": entry.get("provenance", {})}
+        return out
+    h, _ = read_table(p)
+    out = {"file": str(p), "kind": h.kind, "version": h.version, "dims": list(h.dims), "dtype": str(h.dtype),
+           "bytes": h.payload_length + HEADER.size, "crc32": f"{h.crc32:08x}"}
+    man = p.parent / MANIFEST
+    if man.is_file():
+        try:
+            m = json.loads(man.read_text())
+            for name, entry in m.get("tables", {}).items():
+                if entry.get("file") == p.name:
+                    out["name"] = name
+                    out["provenance"] = entry.get("provenance", {})
+        except json.JSONDecodeError:
+            pass
+    return out

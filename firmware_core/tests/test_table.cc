@@ -1,0 +1,95 @@
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <vector>
+
+#include "cmdash/table.h"
+
+using cmdash::TableKind;
+using cmdash::TableStatus;
+
+namespace {
+
+void put_u16(std::vector<std::uint8_t>& b, std::size_t at, std::uint16_t v) {
+  b[at] = static_cast<std::uint8_t>(v);
+  b[at + 1] = static_cast<std::uint8_t>(v >> 8);
+}
+void put_u32(std::vector<std::uint8_t>& b, std::size_t at, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) b[at + i] = static_cast<std::uint8_t>(v >> (8 * i));
+}
+
+// A valid correction table (R x 256 x 1, u8), built as the Python writer builds it.
+std::vector<std::uint8_t> make_table(std::uint32_t rows) {
+  const std::uint32_t n = rows * 256;
+  std::vector<std::uint8_t> b(cmdash::kTableHeaderSize + n);
+  std::memcpy(b.data(), "CMDT", 4);
+  put_u16(b, 4, 1);
+  put_u16(b, 6, static_cast<std::uint16_t>(TableKind::Correction));
+  put_u32(b, 8, rows);
+  put_u32(b, 12, 256);
+  put_u32(b, 16, 1);
+  put_u16(b, 20, 1);
+  put_u16(b, 22, 0);
+  put_u32(b, 24, n);
+  for (std::uint32_t i = 0; i < n; ++i) b[cmdash::kTableHeaderSize + i] = static_cast<std::uint8_t>(i * 7 + 3);
+  put_u32(b, 28, cmdash::crc32(b.data() + cmdash::kTableHeaderSize, n));
+  return b;
+}
+
+TableStatus expected_for_flipped_byte(std::size_t i) {
+  if (i < 4) return TableStatus::BadMagic;
+  if (i < 6) return TableStatus::BadVersion;
+  if (i < 8) return TableStatus::BadKind;
+  if (i < 20) return TableStatus::BadDimensions;
+  if (i < 24) return TableStatus::BadDType;
+  if (i < 28) return TableStatus::BadLength;
+  return TableStatus::BadChecksum;
+}
+
+}  // namespace
+
+TEST(Table, Crc32MatchesZlib) {
+  const char* s = "123456789";
+  EXPECT_EQ(cmdash::crc32(reinterpret_cast<const std::uint8_t*>(s), 9), 0xCBF43926u);
+}
+
+TEST(Table, AcceptsValidTable) {
+  auto b = make_table(4);
+  cmdash::TableHeader h;
+  const std::uint8_t* payload = nullptr;
+  ASSERT_EQ(cmdash::parse_table(b.data(), b.size(), TableKind::Correction, &h, &payload), TableStatus::Ok);
+  EXPECT_EQ(h.dims[0], 4u);
+  EXPECT_EQ(h.dims[1], 256u);
+  EXPECT_EQ(payload, b.data() + cmdash::kTableHeaderSize);
+}
+
+TEST(Table, RefusesWrongKind) {
+  auto b = make_table(2);
+  EXPECT_EQ(cmdash::parse_table(b.data(), b.size(), TableKind::Radius, nullptr, nullptr), TableStatus::BadKind);
+}
+
+TEST(Table, RefusesEveryFlippedByteWithTheRightStatus) {
+  const auto good = make_table(3);
+  for (std::size_t i = 0; i < good.size(); ++i) {
+    for (std::uint8_t mask : {std::uint8_t{0x01}, std::uint8_t{0x80}, std::uint8_t{0xFF}}) {
+      auto b = good;
+      b[i] ^= mask;
+      const auto s = cmdash::parse_table(b.data(), b.size(), TableKind::Correction, nullptr, nullptr);
+      ASSERT_EQ(s, expected_for_flipped_byte(i)) << "byte " << i << " mask " << int(mask);
+    }
+  }
+}
+
+TEST(Table, RefusesEveryTruncation) {
+  const auto good = make_table(2);
+  for (std::size_t len = 0; len < good.size(); ++len) {
+    // A fresh allocation of exactly `len` bytes, so ASan catches any read past it.
+    std::vector<std::uint8_t> b(good.begin(), good.begin() + static_cast<std::ptrdiff_t>(len));
+    const auto s = cmdash::parse_table(len ? b.data() : nullptr, len, TableKind::Correction, nullptr, nullptr);
+    ASSERT_EQ(s, len < cmdash::kTableHeaderSize ? TableStatus::TooShort : TableStatus::BadLength) << len;
+  }
+  auto padded = good;
+  padded.push_back(0);
+  EXPECT_EQ(cmdash::parse_table(padded.data(), padded.size(), TableKind::Correction, nullptr, nullptr),
+            TableStatus::BadLength);
+}
