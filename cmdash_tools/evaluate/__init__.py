@@ -1,0 +1,1 @@
+"""Scorers and reports (JSON figures, PNG plots, one HTML page per report)."""
