@@ -1,0 +1,1 @@
+"""Labelled synthetic data: the field scene renderer, uniform surfaces, the warm-up simulator."""
