@@ -32,6 +32,8 @@ class Case:
     target_ratio: float | None = None     # ours / baseline must reach at least this
     lower_is_better: bool = False          # for cases measured in seconds (a fit)
     notes: dict = field(default_factory=dict)
+    baseline_repeats: int | None = None    # a slow baseline (seconds per call) measured in fewer repeats
+    baseline_warmup: bool = True           # False: no untimed warm-up call of the baseline
 
 
 def suite(name: str):
@@ -64,12 +66,12 @@ def measure(case: Case, repeats: int = 5, min_time: float = 0.2) -> dict:
     """Median rate (items/s) of ours and the baseline, alternating repeats in one process."""
     ours, base = [], []
     case.run()  # warm caches and lazy imports
-    if case.baseline:
+    if case.baseline and case.baseline_warmup:
         case.baseline()
-    for _ in range(repeats):
+    for i in range(repeats):
         dt, n = _time_once(case.run, min_time)
         ours.append(n / dt)
-        if case.baseline:
+        if case.baseline and (case.baseline_repeats is None or i < case.baseline_repeats):
             dt, n = _time_once(case.baseline, min_time)
             base.append(n / dt)
     r = {"name": case.name, "unit": case.unit, "ours": statistics.median(ours), "repeats": repeats}

@@ -225,14 +225,20 @@ class ImageSetWriter:
         self.tmp = self._ctx.__enter__()
         return self
 
-    def add(self, frame_id: str, image: np.ndarray, mask: np.ndarray | None = None, **meta) -> FrameRecord:
+    def add(self, frame_id: str, image: np.ndarray, mask: np.ndarray | None = None, *,
+            image_file: str | None = None, mask_file: str | None = None, **meta) -> FrameRecord:
+        """Write one frame (and mask) as frames/<id>.png (masks/<id>.png), or under the given relative
+        `image_file` / `mask_file` names (a command that rewrites a set keeps its file names)."""
         image = np.asarray(image)
         if image.shape != (self.meta["camera"]["height"], self.meta["camera"]["width"], 3):
             raise ValueError(f"frame {frame_id}: shape {image.shape} does not match the set's camera")
-        rec = FrameRecord(id=frame_id, image=f"frames/{frame_id}.png", **meta)
+        for name in (image_file, mask_file):
+            if name is not None and (Path(name).is_absolute() or ".." in Path(name).parts):
+                raise ValueError(f"frame {frame_id}: file name {name!r} must be relative, inside the set")
+        rec = FrameRecord(id=frame_id, image=image_file or f"frames/{frame_id}.png", **meta)
         write_png(self.tmp / rec.image, image)
         if mask is not None:
-            rec.mask = f"masks/{frame_id}.png"
+            rec.mask = mask_file or f"masks/{frame_id}.png"
             write_png(self.tmp / rec.mask, np.asarray(mask, np.uint8))
         self.frames.append(rec)
         return rec

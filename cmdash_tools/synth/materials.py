@@ -21,6 +21,8 @@ MATERIALS = {
     "robot_body": ((175.0, 128.0, 130.0), "white"),
     "robot_dark": ((40.0, 128.0, 128.0), "black"),
     "background": ((24.0, 128.0, 128.0), "black"),
+    # The dark floor around the carpet (the field renderer's ground beyond the carpet).
+    "floor": ((34.0, 126.0, 130.0), "black"),
 }
 
 # The flat surfaces of a uniform (colour calibration) set, as the report used them.

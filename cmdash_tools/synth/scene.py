@@ -1,0 +1,456 @@
+"""The 3-D scene of the 2005 field for the ray caster: the static field plus one frame's robots and ball.
+
+Everything here is in the field frame (mm, docs/formats.md): origin at the centre spot, x towards the
+yellow goal, z up. `Scene.cast(origin, dirs)` intersects rays that share one origin (the camera
+centre) with every object and returns, per ray, the distance parameter of the nearest hit, the
+object hit, its material and its shading factor. The same function renders the image and decides
+the truth's occlusions, so the two cannot disagree.
+
+Objects:
+- ground z = 0: carpet inside the carpet rectangle (and on the floor of each goal), 25 mm white
+  line strips around every line segment and the centre circle, a dark floor beyond;
+- goals: coloured back and side walls (300 mm high, zero thickness), open mouth and top;
+- beacons: vertical cylinders, a white lower half and two coloured bands (`bands[0]` on top);
+- the ball: an orange sphere resting on the ground;
+- ERS-7 robots: ellipsoids (torso, neck, head, four thighs, four shins); white, with the uniform
+  (red or dark blue) over the torso's top and sides and the thighs' upper halves, a dark face;
+- everything else: a dark distant background.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field as dc_field
+
+import numpy as np
+
+from ..model.classes import CANONICAL_CLASSES
+from ..model.field import Field
+from .materials import MATERIALS
+
+# Materials the renderer uses, by index (colours and classes from materials.py).
+MATERIAL_NAMES = ("background", "floor", "carpet", "line", "yellow_goal", "skyblue_goal", "pink",
+                  "beacon_white", "ball", "robot_body", "robot_dark", "red_uniform", "blue_uniform")
+M = {name: k for k, name in enumerate(MATERIAL_NAMES)}
+MATERIAL_YUV = np.array([MATERIALS[n][0] for n in MATERIAL_NAMES], np.float64)
+MATERIAL_CLASS = np.array([CANONICAL_CLASSES.index(MATERIALS[n][1]) for n in MATERIAL_NAMES], np.uint8)
+BAND_MATERIAL = {"pink": "pink", "yellow": "yellow_goal", "skyblue": "skyblue_goal"}
+
+# Object ids in a hit buffer.
+OBJ_BACKGROUND, OBJ_GROUND, OBJ_GOAL, OBJ_BEACON, OBJ_BALL = 0, 1, 2, 3, 4
+OBJ_ROBOT0 = 8  # robot i of the scene is object OBJ_ROBOT0 + i
+
+TEAMS = ("red", "blue")
+
+# The ERS-7 as ellipsoids in its own frame (origin on the ground under the body centre, x forward):
+# (part, centre mm, semi-axes mm). Walking posture: torso bottom 100 mm, head top about 275 mm.
+_LEG_X, _LEG_Y = 72.0, 58.0
+ERS7_PARTS = [
+    ("torso", (0.0, 0.0, 150.0), (105.0, 60.0, 50.0)),
+    ("neck", (82.0, 0.0, 192.0), (26.0, 22.0, 34.0)),
+    ("head", (122.0, 0.0, 228.0), (52.0, 44.0, 44.0)),
+] + [
+    (f"thigh_{fx}{fy}", (sx * _LEG_X, sy * _LEG_Y, 108.0), (30.0, 20.0, 42.0))
+    for fx, sx in (("f", 1.0), ("h", -1.0)) for fy, sy in (("l", 1.0), ("r", -1.0))
+] + [
+    (f"shin_{fx}{fy}", (sx * _LEG_X + 8.0, sy * _LEG_Y, 44.0), (20.0, 16.0, 46.0))
+    for fx, sx in (("f", 1.0), ("h", -1.0)) for fy, sy in (("l", 1.0), ("r", -1.0))
+]
+ERS7_BOUND_CENTER = np.array([20.0, 0.0, 140.0])
+ERS7_BOUND_RADIUS = 215.0
+ERS7_HEIGHT = 272.0
+
+
+@dataclass
+class Robot:
+    """A robot standing on the field: pose [x, y, theta] (mm, mm, rad; field frame), team red/blue."""
+
+    x: float
+    y: float
+    theta: float
+    team: str
+
+
+@dataclass
+class Lighting:
+    """Illumination: a unit direction towards the light (field frame), ambient share, overall gain,
+    the light's tint (U, V offsets at full brightness: its colour temperature), the seed of the
+    carpet's and the hall's textures."""
+
+    direction: np.ndarray = dc_field(default_factory=lambda: np.array([0.3, 0.2, 0.93]))
+    ambient: float = 0.55
+    gain: float = 1.0
+    tint: tuple = (0.0, 0.0)
+    texture_seed: int = 0
+
+
+@dataclass
+class Hits:
+    """Per ray: nearest distance parameter t (hit = origin + t * dir), object id, material, shading."""
+
+    t: np.ndarray
+    obj: np.ndarray
+    mat: np.ndarray
+    shade: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int) -> "Hits":
+        return cls(np.full(n, np.inf), np.zeros(n, np.int16), np.full(n, M["background"], np.int8), np.ones(n))
+
+    def take(self, idx: np.ndarray, t: np.ndarray, obj: int, mat, shade) -> None:
+        """Keep the candidates (rays idx, distances t) that are nearer than the current hits."""
+        ok = np.isfinite(t) & (t < self.t[idx])
+        if not ok.any():
+            return
+        j = idx[ok]
+        self.t[j] = t[ok]
+        self.obj[j] = obj
+        self.mat[j] = mat[ok] if np.ndim(mat) else mat
+        self.shade[j] = shade[ok] if np.ndim(shade) else shade
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _cone(o: np.ndarray, D: np.ndarray, Dn: np.ndarray, c: np.ndarray, rho: float,
+          spread: float = 0.0) -> np.ndarray:
+    """Indices of the rays from o along D (norms Dn) that pass within rho of point c, in front
+    (or within `spread` rad more of it)."""
+    v = c - o
+    dist = float(np.linalg.norm(v))
+    if dist <= rho * 1.0001:
+        return np.arange(len(D))
+    ang = math.asin(rho / dist) + spread
+    if ang >= math.pi / 2:
+        return np.arange(len(D))
+    return np.nonzero(np.einsum("ij,j->i", D, v / dist) >= math.cos(ang) * Dn)[0]
+
+
+def _near(x: np.ndarray, y: np.ndarray, c, r: float) -> np.ndarray:
+    """Indices of the points (x, y) in the square of half side r around c."""
+    return np.nonzero((np.abs(x - c[0]) <= r) & (np.abs(y - c[1]) <= r))[0]
+
+
+def _hash01(ix: np.ndarray, iy: np.ndarray, seed: int) -> np.ndarray:
+    """A deterministic pseudo-random value in [0, 1) per integer cell (for the carpet's texture)."""
+    h = (ix.astype(np.int64) * 73856093) ^ (iy.astype(np.int64) * 19349663) ^ (seed * 83492791 + 1)
+    h = (h ^ (h >> 13)) * 1274126177
+    h = h ^ (h >> 16)
+    return (h & 0xFFFF).astype(np.float64) / 65536.0
+
+
+def _value_noise(x: np.ndarray, y: np.ndarray, seed: int) -> np.ndarray:
+    """Smooth noise in [0, 1): hashed values on the integer lattice, interpolated with smoothstep."""
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = x - x0, y - y0
+    fx, fy = fx * fx * (3 - 2 * fx), fy * fy * (3 - 2 * fy)
+    a = _hash01(x0, y0, seed)
+    b = _hash01(x0 + 1, y0, seed)
+    c = _hash01(x0, y0 + 1, seed)
+    d = _hash01(x0 + 1, y0 + 1, seed)
+    return (a + (b - a) * fx) * (1 - fy) + (c + (d - c) * fx) * fy
+
+
+class Scene:
+    """The field with one frame's robots, ball and light. Build once per frame; cast any number of rays."""
+
+    def __init__(self, fld: Field, robots: list[Robot] = (), ball: tuple[float, float] | None = None,
+                 lighting: Lighting | None = None):
+        self.field = fld
+        self.robots = list(robots)
+        self.ball = None if ball is None else np.array([ball[0], ball[1], fld.ball_diameter / 2])
+        self.ball_radius = fld.ball_diameter / 2
+        self.light = lighting or Lighting()
+        L = np.asarray(self.light.direction, float)
+        self._L = L / np.linalg.norm(L)
+        self._hw = fld.line_width / 2
+        self._segments = [(s.start, s.end) for s in fld.lines]
+        self._goals = []
+        for g in fld.goals:
+            m = np.array(g["mouth_center"], float)
+            ix = float(np.sign(g["inward"][0])) or 1.0
+            back = m[0] + ix * fld.goal_depth
+            self._goals.append((m[0], back, m[1], g["color"]))
+        self._beacons = [(np.array(b["position"], float), [BAND_MATERIAL.get(c, "pink") for c in b["bands"]])
+                         for b in fld.beacons]
+        self._robot_parts = [self._robot_ellipsoids(r) for r in self.robots]
+
+    # --- geometry helpers
+    @staticmethod
+    def _robot_ellipsoids(r: Robot):
+        R = _rot_z(r.theta)
+        p = np.array([r.x, r.y, 0.0])
+        parts = []
+        for name, c, a in ERS7_PARTS:
+            parts.append((name, p + R @ np.array(c), R, np.array(a)))
+        return parts
+
+    def robot_bound(self, i: int) -> tuple[np.ndarray, float]:
+        r = self.robots[i]
+        return np.array([r.x, r.y, 0.0]) + _rot_z(r.theta) @ ERS7_BOUND_CENTER, ERS7_BOUND_RADIUS
+
+    # --- the one intersection routine
+    def cast(self, o: np.ndarray, D: np.ndarray, ground: bool = True,
+             coarse: tuple[np.ndarray, int, float] | None = None, pixel_angle: float = 0.0) -> Hits:
+        """Nearest hits of rays o + t D (o (3,), D (N, 3), field frame mm). With ground=False the ground
+        is skipped (an occlusion test for points on the ground).
+
+        `coarse` = (C, g, spread) speeds up culling: rays [k g, (k+1) g) all lie within `spread` rad of
+        the direction C[k] (a pixel's sub-rays around its centre ray). `pixel_angle` (rad) is the
+        angle each ray stands for; the carpet's texture is averaged over that footprint."""
+        self._pixel_angle = pixel_angle
+        o = np.asarray(o, np.float64)
+        D = np.asarray(D, np.float64).reshape(-1, 3)
+        n = len(D)
+        hits = Hits.empty(n)
+        Dn = np.sqrt(np.einsum("ij,ij->i", D, D))
+        if coarse is None:
+            self._cull = lambda c, rho: _cone(o, D, Dn, c, rho)
+        else:
+            C, g, spread = coarse
+            Cn = np.sqrt(np.einsum("ij,ij->i", C, C))
+            fan = np.arange(g)
+
+            def cull(c, rho):
+                k = _cone(o, C, Cn, c, rho, spread)
+                return (k[:, None] * g + fan).ravel()
+
+            self._cull = cull
+        if ground:
+            self._cast_ground(o, D, Dn, hits)
+        self._cast_goals(o, D, Dn, hits)
+        self._cast_beacons(o, D, Dn, hits)
+        if self.ball is not None:
+            self._cast_ball(o, D, Dn, hits)
+        for i in range(len(self.robots)):
+            self._cast_robot(i, o, D, Dn, hits)
+        self._background(D, Dn, hits)
+        return hits
+
+    def _lambert(self, nrm: np.ndarray, ambient: float | None = None) -> np.ndarray:
+        a = self.light.ambient if ambient is None else ambient
+        if np.ndim(nrm) == 1:
+            return a + (1.0 - a) * max(float(nrm @ self._L), 0.0)
+        return a + (1.0 - a) * np.clip(np.einsum("ij,j->i", nrm, self._L), 0.0, None)
+
+    def ground_material(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Material index of ground points (field frame mm)."""
+        f = self.field
+        hx, hy = f.carpet_half_extent
+        hw = self._hw
+        ax, ay = np.abs(x), np.abs(y)
+        carpet = (ax <= hx) & (ay <= hy)
+        carpet |= (ax <= f.length / 2 + f.goal_depth) & (ay <= f.goal_width / 2)
+        mat = np.where(carpet, M["carpet"], M["floor"]).astype(np.int8)
+        line = np.zeros(len(x), bool)
+        for a, b in self._segments:
+            if a[0] == b[0]:
+                lo, hi = min(a[1], b[1]), max(a[1], b[1])
+                line |= (np.abs(x - a[0]) <= hw) & (y >= lo - hw) & (y <= hi + hw)
+            elif a[1] == b[1]:
+                lo, hi = min(a[0], b[0]), max(a[0], b[0])
+                line |= (np.abs(y - a[1]) <= hw) & (x >= lo - hw) & (x <= hi + hw)
+            else:
+                d = b - a
+                s = np.clip(((x - a[0]) * d[0] + (y - a[1]) * d[1]) / float(d @ d), 0.0, 1.0)
+                line |= np.hypot(x - a[0] - s * d[0], y - a[1] - s * d[1]) <= hw
+        for arc in f.arcs:  # full circles on this field
+            line |= np.abs(np.hypot(x - arc.center[0], y - arc.center[1]) - arc.radius) <= hw
+        mat[line] = M["line"]
+        return mat
+
+    def line_distance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Distance (mm) from ground points to the nearest line's centre line or the circle."""
+        d = np.full(len(x), np.inf)
+        for a, b in self._segments:
+            ab = b - a
+            s = np.clip(((x - a[0]) * ab[0] + (y - a[1]) * ab[1]) / float(ab @ ab), 0.0, 1.0)
+            d = np.minimum(d, np.hypot(x - a[0] - s * ab[0], y - a[1] - s * ab[1]))
+        for arc in self.field.arcs:
+            d = np.minimum(d, np.abs(np.hypot(x - arc.center[0], y - arc.center[1]) - arc.radius))
+        return d
+
+    def _cast_ground(self, o, D, Dn, hits: Hits) -> None:
+        if o[2] <= 0:
+            return
+        idx = np.nonzero(D[:, 2] < -1e-12)[0]
+        t = -o[2] / D[idx, 2]
+        x = o[0] + t * D[idx, 0]
+        y = o[1] + t * D[idx, 1]
+        mat = self.ground_material(x, y)
+        seed = self.light.texture_seed
+        # Carpet pile: fine and coarse cells, their contrast averaged down over the ray's footprint
+        # on the ground (as a pixel would average them); paint and the floor are smoother.
+        fp = t * Dn[idx] ** 2 / -D[idx, 2] * self._pixel_angle
+        tex = (_hash01(np.floor(x / 4.0), np.floor(y / 4.0), seed) - 0.5) * (0.16 * np.minimum(1.0, 4.0 / (fp + 1e-9)))
+        tex += (_hash01(np.floor(x / 23.0), np.floor(y / 23.0), seed + 1) - 0.5) * (
+            0.08 * np.minimum(1.0, 23.0 / (fp + 1e-9)))
+        tex = np.where(mat == M["carpet"], tex, tex * 0.35)
+        shade = self._lambert(np.array([0.0, 0.0, 1.0])) * (1.0 + tex)
+        shade *= self._shadows(x, y)
+        hits.take(idx, t, OBJ_GROUND, mat, shade)
+
+    def _shadows(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Soft shadows of the ball and robots on the ground, cast away from the light."""
+        f = np.ones(len(x))
+        L = self._L
+        off = -L[:2] / max(L[2], 0.2)
+        if self.ball is not None:
+            c = self.ball[:2] + off * self.ball[2]
+            j = _near(x, y, c, 4.0 * self.ball_radius)
+            d2 = (x[j] - c[0]) ** 2 + (y[j] - c[1]) ** 2
+            f[j] *= 1.0 - 0.55 * np.exp(-d2 / (2 * (0.75 * self.ball_radius) ** 2))
+        for r in self.robots:
+            c = np.array([r.x, r.y]) + off * 120.0
+            j = _near(x, y, c, 320.0)
+            ct, st = math.cos(r.theta), math.sin(r.theta)
+            lx = (x[j] - c[0]) * ct + (y[j] - c[1]) * st
+            ly = -(x[j] - c[0]) * st + (y[j] - c[1]) * ct
+            q = (lx / 125.0) ** 2 + (ly / 78.0) ** 2
+            f[j] *= 1.0 - 0.42 * np.exp(-q * q)
+        return f
+
+    def _rect(self, o, D, idx, axis: int, c: float, lo: float, hi: float, zmax: float):
+        """t of rays idx hitting the vertical rectangle {axis = c, other in [lo, hi], z in [0, zmax]}."""
+        other = 1 - axis
+        d = D[idx, axis]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (c - o[axis]) / d
+        p_o = o[other] + t * D[idx, other]
+        z = o[2] + t * D[idx, 2]
+        ok = (t > 1e-9) & (p_o >= lo) & (p_o <= hi) & (z >= 0.0) & (z <= zmax)
+        return np.where(ok, t, np.inf)
+
+    def _cast_goals(self, o, D, Dn, hits: Hits) -> None:
+        f = self.field
+        hwid = f.goal_width / 2
+        for mouth_x, back_x, cy, color in self._goals:
+            cx = (mouth_x + back_x) / 2
+            rho = math.sqrt((f.goal_depth / 2) ** 2 + hwid ** 2 + (f.goal_height / 2) ** 2)
+            idx = self._cull(np.array([cx, cy, f.goal_height / 2]), rho)
+            if not len(idx):
+                continue
+            mat = M["yellow_goal" if color == "yellow" else "skyblue_goal"]
+            x0, x1 = min(mouth_x, back_x), max(mouth_x, back_x)
+            walls = [(0, back_x, cy - hwid, cy + hwid), (1, cy - hwid, x0, x1), (1, cy + hwid, x0, x1)]
+            for axis, c, lo, hi in walls:
+                t = self._rect(o, D, idx, axis, c, lo, hi, f.goal_height)
+                nrm = np.zeros(3)
+                nrm[axis] = 1.0 if o[axis] > c else -1.0  # the face towards the viewer
+                # Inside faces get less light: the walls shade each other.
+                inner = (axis == 0 and abs(o[0]) < abs(c)) or (axis == 1 and abs(o[1] - cy) < hwid)
+                sh = float(self._lambert(nrm, 0.72)) * (0.82 if inner else 1.0)
+                hits.take(idx, t, OBJ_GOAL, mat, sh)
+
+    def _cast_beacons(self, o, D, Dn, hits: Hits) -> None:
+        f = self.field
+        R, H = f.beacon_diameter / 2, f.beacon_height
+        for pos, bands in self._beacons:
+            idx = self._cull(np.array([pos[0], pos[1], H / 2]), math.hypot(R, H / 2))
+            if not len(idx):
+                continue
+            dx, dy = D[idx, 0], D[idx, 1]
+            ox, oy = o[0] - pos[0], o[1] - pos[1]
+            a = dx * dx + dy * dy
+            b = 2 * (ox * dx + oy * dy)
+            c = ox * ox + oy * oy - R * R
+            disc = b * b - 4 * a * c
+            ok = (disc >= 0) & (a > 1e-12)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                t = (-b - np.sqrt(np.where(ok, disc, 0.0))) / (2 * a)
+            z = o[2] + t * D[idx, 2]
+            ok &= (t > 1e-9) & (z >= 0) & (z <= H)
+            t = np.where(ok, t, np.inf)
+            nx = (ox + t * dx) / R
+            ny = (oy + t * dy) / R
+            nrm = np.column_stack([np.nan_to_num(nx), np.nan_to_num(ny), np.zeros(len(idx))])
+            # Quarters from the top: bands[0], bands[1], then the white base.
+            band = np.clip(((H - np.where(ok, z, 0.0)) // (H / 4)).astype(np.int64), 0, 3)
+            mats = np.array([M[bands[0]], M[bands[1]], M["beacon_white"], M["beacon_white"]], np.int8)
+            mat = mats[band]
+            hits.take(idx, t, OBJ_BEACON, mat, self._lambert(nrm, 0.7))
+
+    def _sphere(self, o, D, idx, c, r):
+        v = o - c
+        d = D[idx]
+        a = np.einsum("ij,ij->i", d, d)
+        b = 2 * np.einsum("ij,j->i", d, v)
+        cc = float(v @ v) - r * r
+        disc = b * b - 4 * a * cc
+        ok = disc >= 0
+        t = (-b - np.sqrt(np.where(ok, disc, 0.0))) / (2 * a)
+        ok &= t > 1e-9
+        return np.where(ok, t, np.inf)
+
+    def _cast_ball(self, o, D, Dn, hits: Hits) -> None:
+        c, r = self.ball, self.ball_radius
+        idx = self._cull(c, r)
+        if not len(idx):
+            return
+        t = self._sphere(o, D, idx, c, r)
+        fin = np.isfinite(t)
+        p = o + np.where(fin, t, 0.0)[:, None] * D[idx]
+        nrm = (p - c) / r
+        shade = self._lambert(nrm, 0.45)
+        # A soft highlight from the light, seen from the camera.
+        view = -D[idx] / Dn[idx, None]
+        h = self._L + view
+        h /= np.linalg.norm(h, axis=1, keepdims=True)
+        shade = shade + 0.35 * np.clip(np.einsum("ij,ij->i", nrm, h), 0, 1) ** 24
+        hits.take(idx, t, OBJ_BALL, M["ball"], shade)
+
+    def _cast_robot(self, i: int, o, D, Dn, hits: Hits) -> None:
+        bc, br = self.robot_bound(i)
+        idx = self._cull(bc, br)
+        if not len(idx):
+            return
+        uniform = M["red_uniform" if self.robots[i].team == "red" else "blue_uniform"]
+        d_all, dn_all = D[idx], Dn[idx]
+        for name, c, R, a in self._robot_parts[i]:
+            sub = _cone(o, d_all, dn_all, c, float(a.max()))
+            if not len(sub):
+                continue
+            ol = (R.T @ (o - c)) / a
+            dl = np.einsum("ij,jk->ik", d_all[sub], R) / a
+            A = np.einsum("ij,ij->i", dl, dl)
+            B = 2 * (dl @ ol)
+            C = float(ol @ ol) - 1.0
+            disc = B * B - 4 * A * C
+            ok = disc >= 0
+            if not ok.any():
+                continue
+            t = (-B - np.sqrt(np.where(ok, disc, 0.0))) / (2 * A)
+            ok &= t > 1e-9
+            t = np.where(ok, t, np.inf)
+            q = ol + np.where(ok, t, 0.0)[:, None] * dl  # on the unit sphere
+            nrm = np.einsum("ij,kj->ik", q / a, R)
+            nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+            mat = np.full(len(sub), M["robot_body"], np.int8)
+            if name == "torso":
+                mat[(np.abs(q[:, 0]) < 0.8) & (q[:, 2] > -0.3)] = uniform
+            elif name.startswith("thigh"):
+                mat[q[:, 2] > -0.1] = uniform
+            elif name == "head":
+                mat[(q[:, 0] > 0.55) & (np.abs(q[:, 2]) < 0.55)] = M["robot_dark"]
+            elif name == "neck":
+                mat[:] = M["robot_dark"]
+            elif name.startswith("shin"):
+                mat[q[:, 2] < -0.82] = M["robot_dark"]
+            hits.take(idx[sub], t, OBJ_ROBOT0 + i, mat, self._lambert(nrm, 0.5))
+
+    def _background(self, D, Dn, hits: Hits) -> None:
+        """Rays that hit nothing see the dark hall: a faint, blotchy falloff with elevation."""
+        idx = np.nonzero(~np.isfinite(hits.t))[0]
+        if not len(idx):
+            return
+        d = D[idx] / Dn[idx, None]
+        az = np.arctan2(d[:, 1], d[:, 0])
+        el = d[:, 2]
+        seed = self.light.texture_seed
+        blot = 0.65 * _value_noise(az * 7.0, el * 7.0, seed + 7) + 0.35 * _value_noise(az * 23.0, el * 23.0, seed + 8)
+        # Brighter clutter (people, walls) just above the horizon, darker higher up.
+        hits.shade[idx] = 0.8 + 0.9 * blot * np.exp(-5.0 * np.clip(el, 0, None))
+        hits.obj[idx] = OBJ_BACKGROUND
+        hits.mat[idx] = M["background"]
