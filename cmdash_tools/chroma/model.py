@@ -108,3 +108,12 @@ def random_coefficients(rng: np.random.Generator, width: int = 208, height: int 
     b1, b2 = rng.uniform(-0.002, 0.002), rng.uniform(-1e-5, 1e-5)
     c[2, 3:] = [1 - 128 * b1 - 128**2 * b2, b1, b2]
     return normalise(c)
+
+
+def camera_coefficients(coefficients_seed: int, width: int = 208, height: int = 160) -> np.ndarray:
+    """The (3, 6) distortion of synthetic camera number `coefficients_seed`.
+
+    Every renderer (uniform surfaces, field scenes) draws its camera from here, so a uniform set and a
+    field set rendered with the same coefficients seed come from the same camera.
+    """
+    return random_coefficients(np.random.default_rng([coefficients_seed, 0xC0105]), width, height)

@@ -82,4 +82,52 @@ def step_tables(out: Path, rep: Report) -> dict:
             "max_radius": int(np.max(radius_table(208, 160)))}
 
 
-STEPS = [("tables", step_tables)]
+def _link(rep: Report, href: str, text: str) -> None:
+    import html
+
+    rep.parts.append(f'<p><a href="{html.escape(href)}">{html.escape(text)}</a></p>')
+
+
+def step_color(out: Path, rep: Report) -> dict:
+    """Fit the chromatic distortion on the uniform sample set, score it on the held-out one."""
+    s = _cmd(["calibrate", "color", SAMPLES / "uniform", "-o", out / "tables", "--holdout", SAMPLES / "uniform_heldout"])
+    rows, fr = [], {}
+    for c, ch in s["holdout"]["channels"].items():
+        rows.append([c, ch["energy_before"], ch["removed"], ch["removed_oracle"], ch["fraction_of_oracle"]])
+        fr[c] = round(ch["fraction_of_oracle"], 3)
+    rep.heading("Colour correction (downhill simplex)")
+    rep.table(["channel", "distortion energy", "removed by the fit", "removed by the true model", "fit / true"], rows,
+              "Held-out uniform frames of the same camera")
+    for c in "YUV":
+        rep.image(_png(out / "tables" / "reports" / "color" / f"radial_{c}.png"), f"color_radial_{c}.png",
+                  f"Channel {c}: mean deviation against radius, before and after")
+    _link(rep, "tables/reports/color/index.html", "the full colour-calibration report")
+    return {"headline": "fit / true-model energy removed on held-out frames: "
+                        + ", ".join(f"{c} {v:.2f}" for c, v in fr.items()), "fraction_of_oracle": fr}
+
+
+def step_correct(out: Path, rep: Report) -> dict:
+    """Correct the field sample set with the onboard core, through the binding."""
+    from ..evaluate.report import contact_sheet, yuv_to_rgb
+    from ..io.imageset import load_imageset
+
+    s = _cmd(["correct", "--tables", out / "tables", SAMPLES / "field", "-o", out / "field_corrected"])
+    raw, cor = load_imageset(SAMPLES / "field"), load_imageset(out / "field_corrected")
+    pics = []
+    for i in range(min(4, len(raw))):
+        pics += [yuv_to_rgb(raw.read_image(i)), yuv_to_rgb(cor.read_image(i))]
+    rep.heading("Corrected field frames")
+    rep.image(contact_sheet(pics, cols=4), "corrected.png", "Sample field frames: as seen, and corrected by the core", scale=1)
+    return {"headline": f"{len(cor)} field frames corrected by the core", "frames": len(cor)}
+
+
+def _png(path: Path):
+    import cv2
+
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise DataError(path, "demo figure missing")
+    return img[:, :, ::-1]
+
+
+STEPS = [("tables", step_tables), ("color calibration", step_color), ("correction", step_correct)]

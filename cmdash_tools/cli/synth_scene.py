@@ -19,6 +19,8 @@ SHEET_FRAMES = 48
 @click.argument("out", type=click.Path(file_okay=False))
 @click.option("--frames", type=click.IntRange(1, 100000), default=200, show_default=True, help="Frames to render.")
 @click.option("--seed", type=int, default=1, show_default=True, help="Seed of everything random in the set.")
+@click.option("--coefficients-seed", type=int, default=None,
+              help="Seed of the camera's distortion (default: --seed); the same value as a uniform set's = same camera.")
 @click.option("--roll-deg", type=click.FloatRange(0.0, 45.0), default=3.0, show_default=True,
               help="Largest camera roll (degrees); each frame draws its roll uniformly within +/- this.")
 @click.option("--no-distortion", is_flag=True, help="Render without chromatic distortion (no sidecar is written).")
@@ -29,7 +31,7 @@ SHEET_FRAMES = 48
 @force_option
 @json_option
 @run_command
-def field_cmd(out, frames, seed, roll_deg, no_distortion, supersample, sheet, force, as_json):
+def field_cmd(out, frames, seed, coefficients_seed, roll_deg, no_distortion, supersample, sheet, force, as_json):
     """Render a labelled `kind: field` image set into OUT, with its truth, masks and (unless
     --no-distortion) the true distortion's coefficients in OUT.distortion.json beside it."""
     from ..synth.field import check_outputs, render_field_set
@@ -47,7 +49,7 @@ def field_cmd(out, frames, seed, roll_deg, no_distortion, supersample, sheet, fo
             keep.append((yuv, mask))
 
     with bar:
-        summary = render_field_set(out, frames, seed, roll_deg=roll_deg, distortion=not no_distortion,
+        summary = render_field_set(out, frames, seed, coefficients_seed=coefficients_seed, roll_deg=roll_deg, distortion=not no_distortion,
                                    force=force, supersample=int(supersample), on_frame=on_frame)
     if sheet:
         summary["sheets"] = _sheets(Path(sheet), keep)

@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..chroma.model import random_coefficients
+from ..chroma.model import camera_coefficients
 from ..chroma.sidecar import sidecar_path, write_distortion
 from ..io.atomic import check_output
 from ..io.imageset import ImageSetWriter
@@ -57,22 +57,25 @@ def check_outputs(out: str | Path, distortion: bool, force: bool) -> Path:
 
 
 def render_field_set(out: str | Path, frames: int, seed: int, roll_deg: float = 3.0, distortion: bool = True,
-                     force: bool = False, supersample: int = 3,
+                     force: bool = False, supersample: int = 3, coefficients_seed: int | None = None,
                      on_frame: Callable[[int, np.ndarray, np.ndarray], None] | None = None) -> dict:
     """Render `frames` frames into the image set `out` (and `out`.distortion.json unless
-    distortion=False). `roll_deg` bounds the camera's roll (deg). `on_frame(k, yuv, mask)` is
+    distortion=False). `roll_deg` bounds the camera's roll (deg). The distortion is that of synthetic
+    camera `coefficients_seed` (default: `seed`), the same camera as a uniform set of that seed. `on_frame(k, yuv, mask)` is
     called after each frame (progress, contact sheets). Returns the summary of the command."""
     out = Path(out)
     side = check_outputs(out, distortion, force)
     fld = load_field()
     cam = load_camera()
     renderer = FieldRenderer(cam, supersample)
-    coeffs = random_coefficients(np.random.default_rng(np.random.SeedSequence([int(seed), 0]))) if distortion else None
+    kseed = int(seed if coefficients_seed is None else coefficients_seed)
+    coeffs = camera_coefficients(kseed, cam.width, cam.height) if distortion else None
     counts = {"lines": 0, "corners": 0, "circle_frames": 0, "robots": 0, "ball_frames": 0,
               "circle_within_1500": 0, "robots_within_1200": 0, "ball_within_2000": 0}
     t0 = time.perf_counter()
     meta = {"generator": {"tool": GENERATOR, "seed": int(seed), "supersample": supersample,
-                          "roll_max_deg": float(roll_deg), "distorted": bool(distortion)}}
+                          "roll_max_deg": float(roll_deg), "distorted": bool(distortion),
+                          "distortion_camera": kseed if distortion else None}}
     with ImageSetWriter(out, kind="field", camera=cam.intrinsics_dict(), classes=CANONICAL_CLASSES,
                         force=force, extra_meta=meta) as w:
         for k in range(frames):
@@ -88,7 +91,8 @@ def render_field_set(out: str | Path, frames: int, seed: int, roll_deg: float = 
         # A stale sidecar from an earlier run would lie about this set.
         side.unlink()
     if distortion:
-        write_distortion(side, coeffs, force=True, set=str(out), seed=int(seed), generator=GENERATOR)
+        write_distortion(side, coeffs, force=True, set=str(out), seed=int(seed), coefficients_seed=kseed,
+                         generator=GENERATOR)
     return {"set": str(out), "frames": frames, "seconds": round(dt, 3),
             "frames_per_second": round(frames / dt, 2) if dt > 0 else None,
             "distortion": str(side) if distortion else None, "counts": counts}

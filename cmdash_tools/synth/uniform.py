@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from ..chroma import model
+from ..chroma.model import camera_coefficients  # noqa: F401  (re-exported for callers)
 from ..chroma.sidecar import sidecar_path, write_distortion
 from ..io.atomic import check_output
 from ..io.imageset import ImageSetWriter
@@ -69,11 +70,6 @@ def render_uniform_frames(n: int, seed: int, coeffs: np.ndarray, width: int = 20
         jitter = rng.uniform(-params.chroma_jitter, params.chroma_jitter, 2)
         true = surface_colour(surface, b, jitter)
         yield surface, true, render_frame(true, coeffs, rng, width, height, params, r)
-
-
-def camera_coefficients(coefficients_seed: int, width: int = 208, height: int = 160) -> np.ndarray:
-    """The (3, 6) distortion of the synthetic camera `coefficients_seed` (chroma.model.random_coefficients)."""
-    return model.random_coefficients(np.random.default_rng([coefficients_seed, 0xC0105]), width, height)
 
 
 def write_uniform_set(out: str | Path, frames: int, seed: int, coefficients_seed: int | None = None,
