@@ -44,7 +44,9 @@ struct Region {
   float cx = 0, cy = 0;            // centroid (mean u, mean v of its pixels)
   int next = -1;                   // next region of the same class in its per-class list, -1 ends it
   int first_run = -1;              // its first run in raster order (runs()[first_run].region == this)
-  int merged_into = -1;            // density merging: the region that absorbed this one, else -1
+  // Density merging: the region that absorbed this one, else -1. Runs keep the index of the region
+  // they were found in; follow merged_into to reach the merged region.
+  int merged_into = -1;
   std::int64_t sum_x = 0, sum_y = 0;  // sums of u and v over its pixels (centroid = sum / area)
 };
 
@@ -56,8 +58,11 @@ struct SegmenterParams {
   // A region of class c enters its class list only when area >= min_area[c] (pixels).
   std::array<int, kMaxClasses> min_area{};
   // CMVision's density merging: two regions of class c are merged when their joint area over the
-  // area of their joint bounding box is at least merge_density[c]; 0 (the default) disables it.
+  // area of their joint bounding box exceeds merge_density[c] (a Tekkotsu .col merge threshold;
+  // CMVision disables merging at >= 1). 0 (the default) disables it.
   std::array<float, kMaxClasses> merge_density{};
+  // Merging compares pairs among the largest merge_max_regions regions of a class (bounded work).
+  int merge_max_regions = 64;
   // Class 0 means "no class"; its runs are always encoded, its regions only when this is set.
   bool regions_for_class0 = false;
 
@@ -68,7 +73,8 @@ enum class SegStatus {
   Ok = 0,
   NoTable,             // the colour table is not loaded
   BadFrame,            // null data, wrong channel count, or size differs from the params
-  CorrectionMismatch,  // the correction is loaded for another image size, or its tables are short
+  CorrectionMismatch,  // the correction is for another image size, its tables are short, or a
+                       // radius entry is >= nradius (it would index past the tables)
 };
 
 const char* seg_status_name(SegStatus s);
@@ -119,6 +125,7 @@ class Segmenter {
   void extract_regions();
   void build_lists();
   void merge_by_density();
+  void sort_order(int m);
   int find_root(int i);
 
   SegmenterParams params_;
@@ -127,7 +134,8 @@ class Segmenter {
   std::vector<std::int32_t> parent_;  // union-find over runs
   std::vector<int> row_start_;        // height + 1
   std::vector<Region> regions_;
-  std::vector<int> order_;            // scratch for sorting region indices
+  std::vector<int> order_, order_tmp_;          // region indices being sorted (radix sort)
+  std::vector<std::uint32_t> key_, key_tmp_;    // their sort keys: class, then area descending
   std::array<int, kMaxClasses> class_head_{};
   std::array<int, kMaxClasses> class_count_{};
   int num_runs_ = 0;

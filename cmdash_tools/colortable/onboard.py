@@ -1,0 +1,185 @@
+"""The onboard segmentation's Python face: a bundle's colour table (and correction) loaded into the
+core's Segmenter, frames in, class maps and regions out. Nothing per frame is computed here.
+
+Class names: a bundle's colour table carries its own class list (`classes`, e.g. the names of a
+Tekkotsu .col) and the canonical names detectors match on (`canonical`, see `canonical_names`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import DataError
+from ..io.tables import MANIFEST, Bundle
+from ..model.classes import CANONICAL_CLASSES
+
+TABLE_NAME = "colortable"
+CORRECTION_TABLES = ("radius", "correction_y", "correction_u", "correction_v")
+DEFAULT_RESOLUTION = (32, 64, 64)
+
+# Names other colour lists use for the canonical classes. Tekkotsu's ERS-7 lists call the
+# low-saturation class (lines, walls, robot bodies) "unsaturated" and the goal's sky blue "blue";
+# in the canonical list "blue" is the dark-blue robot uniform, so the Tekkotsu mapping applies
+# only to tables imported from Tekkotsu files.
+GENERIC_ALIASES = {"unclassified": "none", "background": "none", "sky_blue": "skyblue", "sky-blue": "skyblue",
+                   "lightblue": "skyblue", "light_blue": "skyblue", "darkblue": "blue", "dark_blue": "blue",
+                   "navy": "blue", "beacon_pink": "pink", "ball": "orange", "field": "green", "lines": "white"}
+TEKKOTSU_ALIASES = {**GENERIC_ALIASES, "unsaturated": "white", "blue": "skyblue"}
+
+
+def canonical_names(classes: list[str], source: str = "generic") -> list[str]:
+    """Canonical class names for a class list (same length); unknown names are kept as they are.
+
+    `source` "tekkotsu" applies Tekkotsu's naming (unsaturated -> white, blue -> skyblue). Class 0
+    is always "none". A canonical name is given to at most one class (the first that claims it).
+    """
+    aliases = TEKKOTSU_ALIASES if source == "tekkotsu" else GENERIC_ALIASES
+    out, taken = [], set()
+    for k, name in enumerate(classes):
+        key = name.strip().lower()
+        canon = "none" if k == 0 else aliases.get(key, key)
+        if canon in taken or (k > 0 and canon == "none"):
+            canon = name
+        taken.add(canon)
+        out.append(canon)
+    return out
+
+
+@dataclass
+class ColorTableInfo:
+    """A bundle's colour table: cells (NY, NU, NV) [y][u][v], its raw file bytes and class metadata."""
+
+    cells: np.ndarray
+    raw: bytes
+    classes: list[str]
+    canonical: list[str]
+    min_area: list[int]
+    merge: list[float]
+    colors_rgb: list[tuple[int, int, int]]
+    entry: dict = field(default_factory=dict)
+
+    @property
+    def resolution(self) -> tuple[int, int, int]:
+        return tuple(int(d) for d in self.cells.shape)
+
+    def index(self, canonical_name: str) -> int:
+        """Class index of a canonical name ("green", "white", ...), or -1."""
+        try:
+            return self.canonical.index(canonical_name)
+        except ValueError:
+            return -1
+
+
+def default_rgb(name: str) -> tuple[int, int, int]:
+    from ..model.classes import CLASS_COLORS_RGB
+
+    return tuple(CLASS_COLORS_RGB.get(name, (255, 0, 255)))
+
+
+def load_colortable(bundle: Bundle) -> ColorTableInfo:
+    """The bundle's `colortable` with its class list; DataError when absent or inconsistent."""
+    if not bundle.has(TABLE_NAME):
+        raise DataError(bundle.root / MANIFEST, "bundle has no colortable (train one with `cmdash train colortable` "
+                                                "or import one with `cmdash tables import`)")
+    cells = np.ascontiguousarray(bundle.read(TABLE_NAME))
+    if cells.ndim != 3:
+        raise DataError(bundle.path(TABLE_NAME), f"colour table must be 3-D (NY, NU, NV), got shape {cells.shape}")
+    entry = bundle.info(TABLE_NAME)
+    n = int(cells.max()) + 1
+    classes = entry.get("classes")
+    if not (isinstance(classes, list) and all(isinstance(c, str) for c in classes)):
+        classes = list(CANONICAL_CLASSES) + [f"class{k}" for k in range(len(CANONICAL_CLASSES), n)]
+    if n > len(classes):
+        raise DataError(bundle.path(TABLE_NAME), f"table holds class index {n - 1} but its class list has "
+                                                 f"{len(classes)} names")
+    k = len(classes)
+    canonical = entry.get("canonical") if isinstance(entry.get("canonical"), list) and \
+        len(entry["canonical"]) == k else canonical_names(classes)
+    min_area = entry.get("min_area") if isinstance(entry.get("min_area"), list) and \
+        len(entry["min_area"]) == k else [1] * k
+    merge = entry.get("merge") if isinstance(entry.get("merge"), list) and len(entry["merge"]) == k else [1.0] * k
+    rgb = entry.get("colors_rgb") if isinstance(entry.get("colors_rgb"), list) and len(entry["colors_rgb"]) == k \
+        else [default_rgb(c) for c in canonical]
+    return ColorTableInfo(cells=cells, raw=bundle.raw(TABLE_NAME), classes=list(classes), canonical=list(canonical),
+                          min_area=[int(a) for a in min_area], merge=[float(m) for m in merge],
+                          colors_rgb=[tuple(int(x) for x in c) for c in rgb], entry=dict(entry))
+
+
+def correction_bytes(bundle: Bundle) -> tuple[bytes, bytes, bytes, bytes] | None:
+    """The four correction tables' file bytes when the bundle holds them all, else None."""
+    have = [bundle.has(n) for n in CORRECTION_TABLES]
+    if not any(have):
+        return None
+    if not all(have):
+        missing = [n for n, h in zip(CORRECTION_TABLES, have) if not h]
+        raise DataError(bundle.root / MANIFEST, f"incomplete colour correction: missing {', '.join(missing)}")
+    return tuple(bundle.raw(n) for n in CORRECTION_TABLES)
+
+
+def _u8(b: bytes) -> np.ndarray:
+    return np.frombuffer(b, np.uint8)
+
+
+def make_segmenter(table: ColorTableInfo | np.ndarray, width: int = 208, height: int = 160,
+                   correction: tuple | None = None, min_area: list[int] | None = None,
+                   merge: list[float] | None = None, use_merge: bool = True, max_runs: int = 0,
+                   max_regions: int = 0, source=None):
+    """A core Segmenter sized for width x height pixels, holding the table (and the correction).
+
+    `correction`: the four tables' file bytes (`correction_bytes`) or their arrays (radius H x W,
+    then Y, U, V tables (nradius, 256)). Merge thresholds >= 1 disable merging (CMVision's rule).
+    """
+    from .._core import Segmenter
+
+    if isinstance(table, ColorTableInfo):
+        min_area = table.min_area if min_area is None else min_area
+        merge = table.merge if merge is None else merge
+    dens = [m if (use_merge and 0 < m < 1) else 0.0 for m in (merge or [])]
+    seg = Segmenter(width, height, max_runs, max_regions, [int(a) for a in (min_area or [])], dens)
+    if isinstance(table, ColorTableInfo):
+        code, name = seg.load_table(_u8(table.raw))
+        if code != 0:
+            raise DataError(source, f"colour table refused by the core: {name}")
+    else:
+        try:
+            seg.set_table(np.ascontiguousarray(table, np.uint8))
+        except ValueError as e:
+            raise DataError(source, str(e)) from None
+    if correction is not None:
+        try:
+            if isinstance(correction[0], (bytes, bytearray)):
+                seg.load_correction(*(_u8(b) for b in correction))
+            else:
+                seg.set_correction(*(np.ascontiguousarray(a, np.uint8) for a in correction))
+        except ValueError as e:
+            raise DataError(source, f"correction tables refused: {e}") from None
+    return seg
+
+
+def regions_of(seg, classes: list[str]) -> list[dict]:
+    """The per-class region lists of the last frame (area >= the class's minimum, merged), class by
+    class, largest first: `{"class", "area", "bbox": [u0, v0, u1, v1], "centroid": [u, v]}`."""
+    r = seg.regions()
+    out = []
+    for c in range(1, len(classes)):
+        for k in seg.class_list(c):
+            out.append({"class": classes[c], "area": int(r["area"][k]),
+                        "bbox": [int(r["x0"][k]), int(r["y0"][k]), int(r["x1"][k]), int(r["y1"][k])],
+                        "centroid": [round(float(r["cx"][k]), 3), round(float(r["cy"][k]), 3)]})
+    return out
+
+
+def numpy_lookup(cells: np.ndarray, frame: np.ndarray) -> np.ndarray:
+    """Reference lookup (tests and baselines only): each pixel's cell of `cells`."""
+    ny, nu, nv = cells.shape
+    sy, su, sv = (8 - int(np.log2(n)) for n in (ny, nu, nv))
+    return cells[frame[..., 0] >> sy, frame[..., 1] >> su, frame[..., 2] >> sv]
+
+
+def memory_bytes(seg) -> dict:
+    """Bytes the onboard segmentation holds: table, correction tables, segmenter buffers."""
+    d = {"table": int(seg.table_bytes), "correction": int(seg.correction_bytes), "buffers": int(seg.segmenter_bytes)}
+    d["total"] = sum(d.values())
+    return d

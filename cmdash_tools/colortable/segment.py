@@ -1,0 +1,86 @@
+"""`cmdash segment`'s library side: run the onboard segmentation over an image set.
+
+Output folder (written atomically):
+    masks/<id>.png     8-bit, 1 channel: the class index of each pixel (the table's class list)
+    regions.json       {"format": "cmdash-regions/1", "classes": [...], "canonical": [...],
+                        "frames": [{"id", "regions": [{"class", "area", "bbox", "centroid"}],
+                                    "overflow": bool, "runs": n}]}
+`bbox` is [u0, v0, u1, v1] inclusive, `centroid` [u, v] in pixels (pixel centres are integers).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DataError
+from ..io.atomic import atomic_dir, write_json
+from ..io.imageset import load_imageset, write_png
+from ..io.tables import load_bundle
+from .onboard import correction_bytes, load_colortable, make_segmenter, memory_bytes, regions_of
+
+REGIONS_FORMAT = "cmdash-regions/1"
+
+
+def segmenter_for(bundle_path, width: int, height: int, use_correction: bool = True,
+                  min_area: int | None = None, use_merge: bool = True):
+    """(Segmenter, ColorTableInfo, corrected?) for a bundle and an image size."""
+    bundle = load_bundle(bundle_path)
+    info = load_colortable(bundle)
+    corr = correction_bytes(bundle) if use_correction else None
+    areas = None if min_area is None else [int(min_area)] * len(info.classes)
+    seg = make_segmenter(info, width, height, correction=corr, min_area=areas, use_merge=use_merge,
+                         source=bundle.root)
+    return seg, info, corr is not None
+
+
+def segment_set(bundle_path, set_path, out, force: bool = False, use_correction: bool = True,
+                min_area: int | None = None, use_merge: bool = True, progress=None) -> dict:
+    """Segment every frame of a set; write masks and regions.json into `out`; return a summary.
+
+    `progress(iterable)` may return a context manager yielding the iterable (click's progress bar).
+    """
+    imageset = load_imageset(set_path)
+    seg, info, corrected = segmenter_for(bundle_path, imageset.width, imageset.height, use_correction, min_area,
+                                         use_merge)
+    frames_out, total_regions, overflow_frames = [], 0, 0
+    iterator = range(len(imageset))
+    bar = progress(iterator) if progress else contextlib.nullcontext(iterator)
+    with atomic_dir(out, force) as tmp, bar as frames_iter:
+        for i in frames_iter:
+            fr = imageset.frames[i]
+            frame = imageset.read_image(i)
+            seg.process(frame)
+            write_png(Path(tmp) / "masks" / f"{fr.id}.png", seg.class_map())
+            regs = regions_of(seg, info.classes)
+            total_regions += len(regs)
+            overflow_frames += int(seg.overflow)
+            frames_out.append({"id": fr.id, "mask": f"masks/{fr.id}.png", "regions": regs,
+                               "overflow": bool(seg.overflow), "runs": int(seg.num_runs),
+                               "runs_dropped": int(seg.runs_dropped), "regions_dropped": int(seg.regions_dropped)})
+        write_json(Path(tmp) / "regions.json", {
+            "format": REGIONS_FORMAT, "set": str(imageset.root), "tables": str(bundle_path),
+            "corrected": corrected, "classes": info.classes, "canonical": info.canonical, "frames": frames_out})
+    return {"out": str(out), "frames": len(frames_out), "classes": info.classes, "corrected": corrected,
+            "regions": total_regions, "overflow_frames": overflow_frames,
+            "table_shape": list(info.resolution), "memory_bytes": memory_bytes(seg)}
+
+
+def side_by_side(bundle_path, set_path, ids: list[str] | None = None, max_frames: int = 4, scale: int = 2,
+                 use_correction: bool = True) -> np.ndarray:
+    """An RGB contact sheet: each frame beside its segmentation (for reports, e.g. `cmdash demo`)."""
+    from ..evaluate.report import class_map_to_rgb, contact_sheet, yuv_to_rgb
+
+    imageset = load_imageset(set_path)
+    seg, info, _ = segmenter_for(bundle_path, imageset.width, imageset.height, use_correction)
+    chosen = [k for k, f in enumerate(imageset.frames) if ids is None or f.id in ids][:max_frames]
+    if not chosen:
+        raise DataError(imageset.json_path, "no frames to show")
+    tiles = []
+    for i in chosen:
+        frame = imageset.read_image(i)
+        seg.process(frame)
+        tiles += [yuv_to_rgb(frame), class_map_to_rgb(seg.class_map(), info.canonical)]
+    return contact_sheet(tiles, cols=4, scale=scale)
