@@ -121,6 +121,29 @@ def step_correct(out: Path, rep: Report) -> dict:
     return {"headline": f"{len(cor)} field frames corrected by the core", "frames": len(cor)}
 
 
+def step_colortable(out: Path, rep: Report) -> dict:
+    """Train the colour table on the corrected field frames (a quarter held out), then segment."""
+    from ..colortable.segment import side_by_side
+
+    s = _cmd(["train", "colortable", SAMPLES / "field", "--tables", out / "tables", "-o", out / "tables"])
+    f = s["figures"]
+    rep.heading("Colour table and segmentation")
+    rep.table(["classifier", "accuracy on held-out labelled pixels"],
+              [["trained table, corrected frames", f["table"]["accuracy"]],
+               ["best CMVision boxes, corrected frames", f["boxes"]["accuracy"]],
+               ["trained table, uncorrected frames", f["table_uncorrected"]["accuracy"]],
+               ["best CMVision boxes, uncorrected frames", f["boxes_uncorrected"]["accuracy"]]],
+              f"{s['train_frames']} training frames, {s['heldout_frames']} held out")
+    seg = _cmd(["segment", "--tables", out / "tables", SAMPLES / "field", "-o", out / "segmented"])
+    rep.image(side_by_side(out / "tables", SAMPLES / "field", max_frames=4), "segmentation.png",
+              "Frames beside the core's segmentation (corrected, then classified)")
+    _link(rep, "tables/reports/colortable/index.html", "the full colour-table report (confusion matrices)")
+    return {"headline": f"held-out pixel accuracy {f['table']['accuracy']:.3f} (boxes {f['boxes']['accuracy']:.3f}); "
+                        f"{seg['regions']} regions in {seg['frames']} frames",
+            "accuracy": f["table"]["accuracy"], "accuracy_boxes": f["boxes"]["accuracy"],
+            "accuracy_uncorrected": f["table_uncorrected"]["accuracy"]}
+
+
 def _png(path: Path):
     import cv2
 
@@ -130,4 +153,5 @@ def _png(path: Path):
     return img[:, :, ::-1]
 
 
-STEPS = [("tables", step_tables), ("color calibration", step_color), ("correction", step_correct)]
+STEPS = [("tables", step_tables), ("color calibration", step_color), ("correction", step_correct),
+         ("colour table", step_colortable)]

@@ -1,1 +1,64 @@
-"""(commands of this workflow are added here)"""
+"""`cmdash synth warmup` and `cmdash fit odometry` (docs/odometry.md)."""
+
+from __future__ import annotations
+
+import click
+
+from .common import emit, force_option, json_option, log, run_command
+from .groups import fit, synth
+
+
+@synth.command("warmup")
+@click.argument("out", type=click.Path(dir_okay=False))
+@click.option("--seed", type=int, default=0, show_default=True, help="Draws the robot's hidden errors and the noise.")
+@force_option
+@json_option
+@run_command
+def synth_warmup_cmd(out, seed, force, as_json):
+    """Simulate the warm-up runs of an ERS-7 with hidden odometry errors.
+
+    Writes OUT (cmdash-warmup/1) and the hidden truth beside it (OUT.truth.json, which the fit never reads).
+    """
+    from ..odometry.workflow import simulate
+
+    s = simulate(out, seed, force)
+    emit(s, as_json, f"wrote {s['runs']} warm-up runs ({s['samples']} truth samples) to {s['warmup']}, "
+                     f"hidden truth to {s['truth']}")
+
+
+@fit.command("odometry")
+@click.argument("warmup", type=click.Path(dir_okay=False))
+@click.option("-o", "--out", "out", required=True, type=click.Path(file_okay=False), help="Output table bundle.")
+@click.option("--tables", "tables", type=click.Path(file_okay=False),
+              help="Input bundle: copied into the output; its odometry table fills what the warm-up cannot give.")
+@click.option("--truth", "truth", type=click.Path(dir_okay=False),
+              help="A simulated warm-up's hidden truth (OUT.truth.json): adds the fit's errors and the square test.")
+@click.option("--strict", is_flag=True, help="A partial fit (something missing) is an error.")
+@click.option("--tick", "tick", type=float, default=None, help="Period of the onboard pipeline (s; default 1/30).")
+@force_option
+@json_option
+@run_command
+def fit_odometry_cmd(warmup, out, tables, truth, strict, tick, force, as_json):
+    """Measure max speeds and fit correction factors from WARMUP; write the odometry table and a report."""
+    from ..odometry.workflow import fit_odometry
+
+    s = fit_odometry(warmup, out, tables=tables, truth_path=truth, force=force, strict=strict, tick_dt=tick, log=log)
+    ms, sc, un = s["max_speed"], s["scale"], s["uncertainty"]
+
+    def f(v, sig, fmt):
+        if v is None:
+            return "missing"
+        return f"{v:{fmt}}" + ("" if sig is None else f" +- {sig:.2g}")
+
+    lines = [f"wrote {out} (odometry table + report {s['report']})"
+             + (" -- PARTIAL fit" if s["partial"] else "")]
+    lines.append("  max speed (mm/s, rad/s): " + ", ".join(
+        f"{d} {f(ms[d], un['max_speed'][d], '.4g')}" for d in ms))
+    lines.append("  scale: " + ", ".join(f"{a} {f(sc[a], un['scale'][a], '.4f')}" for a in sc)
+                 + f"; strafe_turn {f(s['strafe_turn'], un['strafe_turn'], '.3e')} rad/s per mm/s")
+    for k, why in s["missing"].items():
+        lines.append(f"  missing {k}: {why} (table: {s['filled_from'].get(k, '')})")
+    for sq, r in s.get("square_test", {}).items():
+        lines.append(f"  square test ({sq}): end error {r['without']['end_error_mm']:.0f} mm without, "
+                     f"{r['with']['end_error_mm']:.1f} mm with the fit (x{r['ratio']:.1f})")
+    emit(s, as_json, lines)

@@ -1,0 +1,117 @@
+"""The accuracy sweep: simulate, fit and square-test many robots; print the worst cases.
+
+    python -m cmdash_tools.odometry.sweep --seeds 50            # seeds 0..49
+    python -m cmdash_tools.odometry.sweep --seeds 50 --json     # one JSON object on stdout
+
+Targets (issue 7): max speeds within 3 %, scales within 2 %, strafe_turn within 10 % of the truth;
+the square test's end error shrinks at least 5x with the fitted parameters.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from ..synth.warmup import simulate_warmup
+from .fit import fit_warmup
+from .pipeline import default_params, nominal_params
+from .square import square_test
+from .workflow import params_from_fit
+
+TARGETS = {"max_speed": 3.0, "scale": 2.0, "strafe_turn": 10.0, "square_ratio": 5.0}
+
+
+def evaluate_seed(seed: int, square: bool = True) -> dict:
+    """Relative errors (%) of every fitted quantity for one simulated robot, and its square test."""
+    w, truth = simulate_warmup(seed)
+    fit = fit_warmup(w)
+    err = {}
+    for d, e in fit.max_speed.items():
+        err[f"max_speed.{d}"] = np.nan if not e.ok else 100.0 * (e.value / truth.max_speed[d] - 1.0)
+    for a, e in fit.scale.items():
+        err[f"scale.{a}"] = np.nan if not e.ok else 100.0 * (e.value / truth.scale[a] - 1.0)
+    e = fit.strafe_turn
+    err["strafe_turn"] = np.nan if not e.ok else 100.0 * (e.value / truth.strafe_turn - 1.0)
+    out = {"seed": seed, "error_pct": err, "missing": sorted(fit.missing)}
+    if square:
+        params, _ = params_from_fit(fit, default_params())
+        sq = square_test(truth, params, nominal_params(truth.walk_range), seed=seed)
+        out["square"] = {k: {"without_mm": v["without"]["end_error_mm"], "with_mm": v["with"]["end_error_mm"],
+                             "ratio": v["ratio"], "noise_free_ratio": v["noise_free_ratio"],
+                             "noise_free_without_mm": v["without"]["noise_free_error_mm"],
+                             "noise_free_with_mm": v["with"]["noise_free_error_mm"]} for k, v in sq.items()}
+    return out
+
+
+def sweep(seeds, square: bool = True, log=None) -> dict:
+    """Worst cases over `seeds`: the largest |error| per group (%), the smallest square ratios."""
+    rows = []
+    for s in seeds:
+        t0 = time.perf_counter()
+        rows.append(evaluate_seed(int(s), square))
+        if log:
+            r = rows[-1]
+            worst = max(abs(v) for v in r["error_pct"].values())
+            msg = f"seed {s}: worst |error| {worst:.2f} %"
+            if square:
+                msg += "; square " + ", ".join(f"{k} x{v['ratio']:.1f}" for k, v in r["square"].items())
+            log(f"{msg}  ({time.perf_counter() - t0:.1f} s)")
+    worst = {}
+    for group in ("max_speed", "scale", "strafe_turn"):
+        vals = [(abs(v), r["seed"], k) for r in rows for k, v in r["error_pct"].items()
+                if k.split(".")[0] == group]
+        bad = [x for x in vals if not np.isfinite(x[0])]
+        if bad:
+            worst[group] = {"error_pct": None, "seed": bad[0][1], "quantity": bad[0][2], "note": "missing"}
+            continue
+        v, s, k = max(vals)
+        worst[group] = {"error_pct": v, "seed": s, "quantity": k, "target_pct": TARGETS[group],
+                        "met": v <= TARGETS[group]}
+    out = {"seeds": len(rows), "worst": worst}
+    if square:
+        for shape in rows[0]["square"]:
+            ratios = [(r["square"][shape]["ratio"], r["seed"]) for r in rows]
+            v, s = min(ratios)
+            r = next(x for x in rows if x["seed"] == s)["square"][shape]
+            out["worst"][f"square_ratio.{shape}"] = {
+                "ratio": v, "seed": s, "without_mm": r["without_mm"], "with_mm": r["with_mm"],
+                "target": TARGETS["square_ratio"], "met": v >= TARGETS["square_ratio"],
+                "median_ratio": float(np.median([x[0] for x in ratios])),
+                "worst_noise_free_ratio": float(min(x["square"][shape]["noise_free_ratio"] for x in rows)),
+                "max_with_mm": float(max(x["square"][shape]["with_mm"] for x in rows))}
+    out["rows"] = rows
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m cmdash_tools.odometry.sweep", description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, default=50, help="how many seeds (from --start)")
+    ap.add_argument("--start", type=int, default=0)
+    ap.add_argument("--no-square", action="store_true", help="fit accuracy only")
+    ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    a = ap.parse_args(argv)
+    res = sweep(range(a.start, a.start + a.seeds), not a.no_square, log=lambda m: print(m, file=sys.stderr))
+    if a.json:
+        print(json.dumps(res, default=float))
+        return 0
+    print(f"{res['seeds']} simulated robots (seeds {a.start}..{a.start + a.seeds - 1}); worst cases:")
+    for k, v in res["worst"].items():
+        if k.startswith("square"):
+            print(f"  {k:24s} x{v['ratio']:.1f} (seed {v['seed']}: {v['without_mm']:.0f} -> {v['with_mm']:.1f} mm; "
+                  f"median x{v['median_ratio']:.1f}; worst 'with' {v['max_with_mm']:.1f} mm; "
+                  f"noise-free worst x{v['worst_noise_free_ratio']:.1f})  "
+                  f"target >= x{v['target']:g}: {'met' if v['met'] else 'NOT MET'}")
+        elif v["error_pct"] is None:
+            print(f"  {k:24s} missing in seed {v['seed']} ({v['quantity']})  NOT MET")
+        else:
+            print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']})  "
+                  f"target <= {v['target_pct']:g} %: {'met' if v['met'] else 'NOT MET'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

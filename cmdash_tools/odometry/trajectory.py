@@ -1,0 +1,230 @@
+"""Ground-truth trajectories of warm-up runs: outlier removal, headings, body-frame progress, rest poses.
+
+Inputs are a run's truth samples, (N, 4) rows [t, x, y, theta] in the field frame (s, mm, mm, rad).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+NEIGHBOURS = 3          # samples each side that predict a sample when looking for camera glitches
+MIN_GLITCH_MM = 20.0    # a sample further than this (and 8 sigma) from its neighbours' prediction is a glitch
+MIN_GLITCH_RAD = 0.15
+
+
+def wrap(a):
+    """Angle(s) to [-pi, pi)."""
+    return (np.asarray(a, np.float64) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def robust_sigma(x) -> float:
+    x = np.asarray(x, np.float64)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(x - np.median(x))))
+
+
+def noise_sigma(t: np.ndarray, v: np.ndarray) -> float:
+    """Per-sample noise of a smooth signal v(t), from its second differences (robust)."""
+    if len(v) < 5:
+        return 0.0
+    dt1 = np.diff(t)
+    r = dt1[1:] / dt1[:-1]
+    # Second difference that is exact for a straight line on uneven sampling; its noise variance
+    # is sigma^2 (1 + (1 + r)^2 + r^2).
+    d = v[2:] - v[1:-1] - (v[1:-1] - v[:-2]) * r
+    return robust_sigma(d / np.sqrt(2.0 + 2.0 * r + 2.0 * r * r))
+
+
+_OFFSETS = np.r_[-NEIGHBOURS:0, 1:NEIGHBOURS + 1]
+_PAIRS = np.triu_indices(2 * NEIGHBOURS, 1)
+
+
+def _neighbour_residuals(t: np.ndarray, v: np.ndarray, angular: bool) -> np.ndarray:
+    """v minus what its neighbours predict, per sample (edges use the nearest full window).
+
+    The prediction uses a robust local velocity (median of pairwise slopes) and a median offset,
+    so one glitch among the neighbours does not spoil it.
+    """
+    n = len(t)
+    centre = np.clip(np.arange(n), NEIGHBOURS, n - 1 - NEIGHBOURS)
+    idx = centre[:, None] + _OFFSETS[None, :]
+    # At the edges the sample itself may be in its window: swap it for the window's centre.
+    own = idx == np.arange(n)[:, None]
+    idx = np.where(own, centre[:, None], idx)
+    vj = v[idx] - v[:, None]
+    if angular:
+        vj = wrap(vj)
+    tj = t[idx] - t[:, None]
+    a, b = _PAIRS
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = np.nanmedian((vj[:, b] - vj[:, a]) / (tj[:, b] - tj[:, a]), axis=1)
+    return np.median(vj - slope[:, None] * tj, axis=1)
+
+
+def find_glitches(truth: np.ndarray) -> np.ndarray:
+    """Boolean mask of camera mis-tracks: samples far from what their neighbours predict."""
+    t, x, y, th = truth[:, 0], truth[:, 1], truth[:, 2], truth[:, 3]
+    n = len(t)
+    if n < 2 * NEIGHBOURS + 1:
+        return np.zeros(n, bool)
+    sig_p = max(noise_sigma(t, x), noise_sigma(t, y))
+    sig_a = noise_sigma(t, np.unwrap(th))
+    tol_p = max(MIN_GLITCH_MM, 8.0 * sig_p)
+    tol_a = max(MIN_GLITCH_RAD, 8.0 * sig_a)
+    ex = _neighbour_residuals(t, x, False)
+    ey = _neighbour_residuals(t, y, False)
+    ea = _neighbour_residuals(t, th, True)
+    return (np.hypot(ex, ey) > tol_p) | (np.abs(ea) > tol_a)
+
+
+@dataclass
+class Track:
+    """A run's truth after glitch removal: t (s), x, y (mm, field frame), theta unwrapped (rad)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    glitches: int
+    sigma_mm: float
+    sigma_rad: float
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def span(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def max_gap(self) -> float:
+        return float(np.max(np.diff(self.t))) if len(self.t) > 1 else 0.0
+
+
+def make_track(truth: np.ndarray) -> Track:
+    """Remove camera glitches and unwrap the heading (gaps must stay under half a turn)."""
+    truth = np.asarray(truth, np.float64)
+    bad = find_glitches(truth)
+    good = truth[~bad]
+    t, x, y = good[:, 0], good[:, 1], good[:, 2]
+    th = np.unwrap(good[:, 3])
+    return Track(t=t, x=x, y=y, theta=th, glitches=int(bad.sum()),
+                 sigma_mm=max(noise_sigma(t, x), noise_sigma(t, y)), sigma_rad=noise_sigma(t, th))
+
+
+def running_median(v: np.ndarray, half: int = 2) -> np.ndarray:
+    n = len(v)
+    if n <= 2 * half:
+        return v.copy()
+    pad = np.r_[np.full(half, v[0]), v, np.full(half, v[-1])]
+    win = np.lib.stride_tricks.sliding_window_view(pad, 2 * half + 1)
+    return np.median(win, axis=1)
+
+
+def body_progress(track: Track) -> tuple[np.ndarray, np.ndarray]:
+    """Travel along the robot's own x and y axes since the first sample (mm), following its heading.
+
+    Each displacement between samples is rotated into the body frame at the (smoothed) heading of
+    its midpoint, so a path that curves (a strafe that turns) still counts its full length.
+    """
+    th = running_median(track.theta)
+    mid = 0.5 * (th[1:] + th[:-1])
+    dx, dy = np.diff(track.x), np.diff(track.y)
+    c, s = np.cos(mid), np.sin(mid)
+    bx = np.r_[0.0, np.cumsum(c * dx + s * dy)]
+    by = np.r_[0.0, np.cumsum(-s * dx + c * dy)]
+    return bx, by
+
+
+def local_slope(t: np.ndarray, s: np.ndarray, window: float) -> np.ndarray:
+    """Least-squares slope of s(t) in a window of `window` seconds centred on each sample (NaN if < 4)."""
+    lo = np.searchsorted(t, t - 0.5 * window, "left")
+    hi = np.searchsorted(t, t + 0.5 * window, "right")
+    t0 = t - t[0]
+    c = lambda v: np.r_[0.0, np.cumsum(v)]  # noqa: E731
+    n = (hi - lo).astype(float)
+    st, ss, stt, sts = c(t0), c(s), c(t0 * t0), c(t0 * s)
+    St, Ss, Stt, Sts = st[hi] - st[lo], ss[hi] - ss[lo], stt[hi] - stt[lo], sts[hi] - sts[lo]
+    den = n * Stt - St * St
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = (n * Sts - St * Ss) / den
+    slope[(n < 4) | ~(np.abs(den) > 1e-12)] = np.nan
+    return slope
+
+
+@dataclass
+class RestPose:
+    """A robust pose at one end of a run (median of the samples in a short window)."""
+
+    x: float
+    y: float
+    theta: float       # on the track's unwrapped scale
+    samples: int
+    sigma_mm: float    # standard error of (x, y), mm; NaN from a single sample
+    sigma_rad: float
+    moving: bool       # the robot was visibly moving inside the window
+
+
+def rest_pose(track: Track, at_end: bool, windows=(0.5, 0.25, 0.12)) -> RestPose:
+    """The robot's pose at the start (or end) of a run: the median over the first (last) samples.
+
+    The longest of `windows` (s) in which the robot is still; if it moves even in the shortest,
+    that one, flagged `moving`.
+    """
+    for w in windows:
+        p = _window_pose(track, at_end, w)
+        if not p.moving:
+            return p
+    return p
+
+
+def _window_pose(track: Track, at_end: bool, window: float) -> RestPose:
+    t = track.t
+    if at_end:
+        sel = np.flatnonzero(t >= t[-1] - window)
+    else:
+        sel = np.flatnonzero(t <= t[0] + window)
+    x, y, th = track.x[sel], track.y[sel], track.theta[sel]
+    n = len(sel)
+    moving = False
+    if n >= 3:
+        k = max(1, n // 3)
+        shift = np.hypot(np.median(x[-k:]) - np.median(x[:k]), np.median(y[-k:]) - np.median(y[:k]))
+        turn = abs(np.median(th[-k:]) - np.median(th[:k]))
+        moving = bool(shift > max(10.0, 5.0 * track.sigma_mm) or turn > max(0.03, 5.0 * track.sigma_rad))
+    se_p = track.sigma_mm * 1.2533 / np.sqrt(n) if n > 1 else np.nan
+    se_a = track.sigma_rad * 1.2533 / np.sqrt(n) if n > 1 else np.nan
+    return RestPose(float(np.median(x)), float(np.median(y)), float(np.median(th)), n, float(se_p), float(se_a),
+                    moving)
+
+
+def relative_twist(p0: RestPose, p1: RestPose, dtheta: float) -> np.ndarray:
+    """(dx, dy, dtheta): the constant body twist, integrated over the run, that takes p0 to p1.
+
+    dx, dy are in mm along the robot's axes at the start; with dtheta = 0 this is the straight
+    displacement, otherwise the SE(2) logarithm, so the travel along an arc (a strafe that turns)
+    is its length and not its chord. Used for |dtheta| < 1.5 rad (translations); beyond that only
+    dtheta is meaningful.
+    """
+    c, s = np.cos(p0.theta), np.sin(p0.theta)
+    ex, ey = p1.x - p0.x, p1.y - p0.y
+    rel = np.array([c * ex + s * ey, -s * ex + c * ey])
+    phi = float(dtheta)
+    if 1e-9 < abs(phi) < 1.5:
+        a = np.sin(phi) / phi
+        b = (1.0 - np.cos(phi)) / phi
+        V = np.array([[a, -b], [b, a]])
+        rel = np.linalg.solve(V, rel)
+    return np.array([rel[0], rel[1], phi])
+
+
+def max_excursion(track: Track) -> tuple[float, float]:
+    """How far the robot got from its start: 90th percentiles of distance (mm) and turn (rad)."""
+    p0 = rest_pose(track, at_end=False)
+    d = np.hypot(track.x - p0.x, track.y - p0.y)
+    a = np.abs(track.theta - p0.theta)
+    return float(np.percentile(d, 90)), float(np.percentile(a, 90))
