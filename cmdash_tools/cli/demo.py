@@ -144,6 +144,27 @@ def step_colortable(out: Path, rep: Report) -> dict:
             "accuracy_uncorrected": f["table_uncorrected"]["accuracy"]}
 
 
+def step_odometry(out: Path, rep: Report) -> dict:
+    """Simulate a warm-up of a robot with hidden errors, fit it, and drive the square test."""
+    _cmd(["synth", "warmup", out / "warmup.json", "--seed", "1"])
+    s = _cmd(["fit", "odometry", out / "warmup.json", "--tables", out / "tables", "-o", out / "tables",
+              "--truth", out / "warmup.truth.json"])
+    rep.heading("Odometry calibration from a simulated warm-up")
+    ms = s["max_speed"]
+    rep.table(["quantity", "fitted"], [[f"max speed {k}", v] for k, v in ms.items()]
+              + [[f"scale {k}", v] for k, v in s["scale"].items()] + [["strafe_turn (rad/s per mm/s)", s["strafe_turn"]]],
+              "Max speeds in mm/s and rad/s")
+    sq = s["square_test"]
+    rep.table(["square", "end error without (mm)", "with the fit (mm)", "ratio"],
+              [[k, sq[k]["without"]["end_error_mm"], sq[k]["with"]["end_error_mm"], sq[k]["ratio"]] for k in sq],
+              "UMBmark-style 1 m squares through the onboard motion pipeline")
+    rep.image(_png(out / "tables" / "reports" / "odometry" / "square.png"), "odometry_square.png",
+              "The square test without and with the fitted parameters")
+    _link(rep, "tables/reports/odometry/index.html", "the full odometry report")
+    return {"headline": "square-test end error shrinks " + ", ".join(f"{k} x{sq[k]['ratio']:.0f}" for k in sq),
+            "square_ratio": {k: sq[k]["ratio"] for k in sq}}
+
+
 def _png(path: Path):
     import cv2
 
@@ -154,4 +175,4 @@ def _png(path: Path):
 
 
 STEPS = [("tables", step_tables), ("color calibration", step_color), ("correction", step_correct),
-         ("colour table", step_colortable)]
+         ("colour table", step_colortable), ("odometry", step_odometry)]
