@@ -165,6 +165,22 @@ def step_odometry(out: Path, rep: Report) -> dict:
             "square_ratio": {k: sq[k]["ratio"] for k in sq}}
 
 
+def step_overhead(out: Path, rep: Report) -> dict:
+    """Render an overhead view, align it to the field automatically, overlay a robot's own estimates."""
+    from ..overhead.demo import overlay_demo
+
+    r = overlay_demo(out / "overhead_overlay.png", seed=0)
+    rep.heading("Overhead camera ground truth")
+    rep.image(r["rgb"], "overhead_overlay_report.png",
+              "A robot's pose estimate (2-sigma ellipse), its camera's field of view and its ball estimate, "
+              "drawn on the undistorted overhead view (field alignment found automatically)")
+    rep.table(["figure", "mm"], [["alignment, median field-point error", r["align_median_mm"]],
+                                 ["tracked robot position error", r["robot_error_mm"]],
+                                 ["tracked ball position error", r["ball_error_mm"]]])
+    return {"headline": f"auto alignment {r['align_median_mm']:.1f} mm median; overlay drawn",
+            "align_median_mm": r["align_median_mm"]}
+
+
 def _png(path: Path):
     import cv2
 
@@ -175,4 +191,5 @@ def _png(path: Path):
 
 
 STEPS = [("tables", step_tables), ("color calibration", step_color), ("correction", step_correct),
-         ("colour table", step_colortable), ("odometry", step_odometry)]
+         ("colour table", step_colortable), ("odometry", step_odometry),
+         ("overhead", step_overhead)]
