@@ -64,9 +64,13 @@ def load_uniform(path: str | Path, max_clipped: float = MAX_CLIPPED, need_pairs:
     if size is not None and (s.width, s.height) != tuple(size):
         raise DataError(s.json_path, f"is {s.width}x{s.height}, the training set is {size[0]}x{size[1]}")
     try:
-        model.radius_table(s.width, s.height)
+        radii = np.unique(model.radius_table(s.width, s.height)).size
     except ValueError as e:
         raise DataError(s.json_path, str(e)) from None
+    if radii < 3:
+        # Radial(r) has three coefficients: fewer distinct radii cannot determine it.
+        raise DataError(s.json_path, f"{s.width}x{s.height} frames have {radii} distinct pixel radii; the radial "
+                                     "model needs at least 3")
     frames_of: dict[str, list[str]] = {}
     for f in s.frames:
         if not isinstance(f.surface, str) or not f.surface:

@@ -95,6 +95,7 @@ def correct_set(tables: str | Path, set_path: str | Path, out: str | Path, force
     bundle = load_bundle(tables)
     corr = load_correction(bundle)
     s = load_imageset(set_path)
+    s.require_frames()
     if (s.width, s.height) != (corr.width, corr.height):
         raise DataError(s.json_path, f"frames are {s.width}x{s.height}, the correction tables in {tables} are for "
                                      f"{corr.width}x{corr.height}")

@@ -38,7 +38,8 @@ def _resolution(ctx, param, value):
 @click.option("--confidence", default=0.5, show_default=True, help="Minimum posterior of a cell's class, else none.")
 @click.option("--holdout", default=0.25, show_default=True,
               help="Fraction of frames held out (every k-th) for the figures; 0 trains on all and reports none.")
-@click.option("--min-area", default=4, show_default=True, help="Per-class minimum region area (pixels) stored with the table.")
+@click.option("--min-area", type=click.IntRange(min=0), default=4, show_default=True,
+              help="Per-class minimum region area (pixels) stored with the table.")
 @click.option("--no-correction", is_flag=True, help="Ignore the correction tables of --tables.")
 @click.option("--eval", "eval_path", type=click.Path(), default=None,
               help="Labelled set (another camera or session) to compute the figures on; then every frame of "
@@ -57,7 +58,7 @@ def train_colortable_cmd(labelled_set, out, base, resolution, smooth, prior, sup
     threshold boxes fitted to the same frames (reports/colortable/ in the bundle).
     """
     from ..colortable.onboard import TABLE_NAME, canonical_names, correction_bytes, default_rgb
-    from ..colortable.train import TrainOptions, train, write_report
+    from ..colortable.train import TrainOptions, check_labelled, train, write_report
     from ..io.atomic import check_output
     from ..io.imageset import load_imageset
     from ..io.tables import BundleWriter, dataset_hash, load_bundle
@@ -72,14 +73,17 @@ def train_colortable_cmd(labelled_set, out, base, resolution, smooth, prior, sup
     if not same:
         check_output(out, force)
     imageset = load_imageset(labelled_set)
+    check_labelled(imageset)
     bundle = load_bundle(base) if base else None
-    corr = correction_bytes(bundle) if bundle is not None and not no_correction else None
+    size = (imageset.width, imageset.height)
+    corr = correction_bytes(bundle, size, imageset.json_path) if bundle is not None and not no_correction else None
     eval_set = load_imageset(eval_path) if eval_path else None
     eval_corr = None
     if eval_tables:
         if eval_set is None:
             raise click.BadParameter("--eval-tables needs --eval")
-        eval_corr = correction_bytes(load_bundle(eval_tables)) if not no_correction else None
+        eval_corr = correction_bytes(load_bundle(eval_tables), (eval_set.width, eval_set.height),
+                                     eval_set.json_path) if not no_correction else None
         if eval_corr is None and corr is not None:
             raise DataError(eval_tables, "has no colour correction (radius, correction_y/u/v)")
     log(f"training a {resolution[0]}x{resolution[1]}x{resolution[2]} colour table on {len(imageset)} frame(s)"
@@ -148,7 +152,8 @@ def _write_boxes(res, classes, canonical, path: Path) -> None:
 @click.argument("imageset", type=click.Path())
 @click.option("-o", "--out", "out", required=True, type=click.Path(), help="Output folder (masks/, regions.json).")
 @click.option("--no-correction", is_flag=True, help="Ignore the bundle's chromatic correction.")
-@click.option("--min-area", type=int, default=None, help="Minimum region area for every class (default: the table's).")
+@click.option("--min-area", type=click.IntRange(min=0), default=None,
+              help="Minimum region area for every class (default: the table's).")
 @click.option("--no-merge", is_flag=True, help="Disable density merging of regions.")
 @force_option
 @json_option

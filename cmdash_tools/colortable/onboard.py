@@ -88,34 +88,64 @@ def load_colortable(bundle: Bundle) -> ColorTableInfo:
         raise DataError(bundle.path(TABLE_NAME), f"colour table must be 3-D (NY, NU, NV), got shape {cells.shape}")
     entry = bundle.info(TABLE_NAME)
     n = int(cells.max()) + 1
-    classes = entry.get("classes")
-    if not (isinstance(classes, list) and all(isinstance(c, str) for c in classes)):
+    where = bundle.root / MANIFEST
+
+    def listed(key, ok, what, length=None):
+        """The entry's list `key` (None when absent); DataError when present but malformed."""
+        v = entry.get(key)
+        if v is None:
+            return None
+        if not (isinstance(v, list) and all(ok(x) for x in v)) or (length is not None and len(v) != length):
+            size = "" if length is None else f" {length}"
+            raise DataError(where, f"colortable entry: {key} must be a list of{size} {what}")
+        return v
+
+    def number(x):
+        return isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x)
+
+    classes = listed("classes", lambda c: isinstance(c, str) and bool(c), "class names")
+    if classes is None:
         classes = list(CANONICAL_CLASSES) + [f"class{k}" for k in range(len(CANONICAL_CLASSES), n)]
     if n > len(classes):
         raise DataError(bundle.path(TABLE_NAME), f"table holds class index {n - 1} but its class list has "
                                                  f"{len(classes)} names")
     k = len(classes)
-    canonical = entry.get("canonical") if isinstance(entry.get("canonical"), list) and \
-        len(entry["canonical"]) == k else canonical_names(classes)
-    min_area = entry.get("min_area") if isinstance(entry.get("min_area"), list) and \
-        len(entry["min_area"]) == k else [1] * k
-    merge = entry.get("merge") if isinstance(entry.get("merge"), list) and len(entry["merge"]) == k else [1.0] * k
-    rgb = entry.get("colors_rgb") if isinstance(entry.get("colors_rgb"), list) and len(entry["colors_rgb"]) == k \
-        else [default_rgb(c) for c in canonical]
+    canonical = listed("canonical", lambda c: isinstance(c, str), "names (one per class)", k) or \
+        canonical_names(classes)
+    min_area = listed("min_area", lambda a: isinstance(a, int) and not isinstance(a, bool) and a >= 0,
+                      "non-negative integers (one per class)", k) or [1] * k
+    merge = listed("merge", number, "numbers (one per class)", k) or [1.0] * k
+    rgb = listed("colors_rgb", lambda c: isinstance(c, list) and len(c) == 3 and
+                 all(isinstance(x, int) and 0 <= x <= 255 for x in c), "[r, g, b] triples (one per class)", k) or \
+        [default_rgb(c) for c in canonical]
     return ColorTableInfo(cells=cells, raw=bundle.raw(TABLE_NAME), classes=list(classes), canonical=list(canonical),
                           min_area=[int(a) for a in min_area], merge=[float(m) for m in merge],
                           colors_rgb=[tuple(int(x) for x in c) for c in rgb], entry=dict(entry))
 
 
-def correction_bytes(bundle: Bundle) -> tuple[bytes, bytes, bytes, bytes] | None:
-    """The four correction tables' file bytes when the bundle holds them all, else None."""
+def correction_bytes(bundle: Bundle, size: tuple[int, int] | None = None,
+                     frames_source=None) -> tuple[bytes, bytes, bytes, bytes] | None:
+    """The four correction tables' file bytes when the bundle holds them all, else None.
+
+    With `size` (W, H) the tables are first loaded into the core, so that a bad table is named by
+    its file, and must be for W x H frames (else a DataError naming `frames_source`, the set).
+    """
     have = [bundle.has(n) for n in CORRECTION_TABLES]
     if not any(have):
         return None
     if not all(have):
         missing = [n for n, h in zip(CORRECTION_TABLES, have) if not h]
         raise DataError(bundle.root / MANIFEST, f"incomplete colour correction: missing {', '.join(missing)}")
-    return tuple(bundle.raw(n) for n in CORRECTION_TABLES)
+    raw = tuple(bundle.raw(n) for n in CORRECTION_TABLES)
+    if size is not None:
+        from ..chroma.onboard import correction_from_bytes
+
+        corr = correction_from_bytes(dict(zip(CORRECTION_TABLES, raw)),
+                                     {n: bundle.path(n) for n in CORRECTION_TABLES})
+        if (corr.width, corr.height) != tuple(size):
+            raise DataError(frames_source or bundle.root, f"frames are {size[0]}x{size[1]}, the correction tables "
+                                                          f"in {bundle.root} are for {corr.width}x{corr.height}")
+    return raw
 
 
 def _u8(b: bytes) -> np.ndarray:

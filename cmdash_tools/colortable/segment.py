@@ -25,11 +25,11 @@ REGIONS_FORMAT = "cmdash-regions/1"
 
 
 def segmenter_for(bundle_path, width: int, height: int, use_correction: bool = True,
-                  min_area: int | None = None, use_merge: bool = True):
-    """(Segmenter, ColorTableInfo, corrected?) for a bundle and an image size."""
+                  min_area: int | None = None, use_merge: bool = True, frames_source=None):
+    """(Segmenter, ColorTableInfo, corrected?) for a bundle and an image size (of `frames_source`'s frames)."""
     bundle = load_bundle(bundle_path)
     info = load_colortable(bundle)
-    corr = correction_bytes(bundle) if use_correction else None
+    corr = correction_bytes(bundle, (width, height), frames_source) if use_correction else None
     areas = None if min_area is None else [int(min_area)] * len(info.classes)
     seg = make_segmenter(info, width, height, correction=corr, min_area=areas, use_merge=use_merge,
                          source=bundle.root)
@@ -43,8 +43,9 @@ def segment_set(bundle_path, set_path, out, force: bool = False, use_correction:
     `progress(iterable)` may return a context manager yielding the iterable (click's progress bar).
     """
     imageset = load_imageset(set_path)
+    imageset.require_frames()
     seg, info, corrected = segmenter_for(bundle_path, imageset.width, imageset.height, use_correction, min_area,
-                                         use_merge)
+                                         use_merge, frames_source=imageset.json_path)
     frames_out, total_regions, overflow_frames = [], 0, 0
     iterator = range(len(imageset))
     bar = progress(iterator) if progress else contextlib.nullcontext(iterator)
@@ -74,7 +75,8 @@ def side_by_side(bundle_path, set_path, ids: list[str] | None = None, max_frames
     from ..evaluate.report import class_map_to_rgb, contact_sheet, yuv_to_rgb
 
     imageset = load_imageset(set_path)
-    seg, info, _ = segmenter_for(bundle_path, imageset.width, imageset.height, use_correction)
+    seg, info, _ = segmenter_for(bundle_path, imageset.width, imageset.height, use_correction,
+                                 frames_source=imageset.json_path)
     chosen = [k for k, f in enumerate(imageset.frames) if ids is None or f.id in ids][:max_frames]
     if not chosen:
         raise DataError(imageset.json_path, "no frames to show")

@@ -17,20 +17,63 @@ def check_output(path: str | Path, force: bool) -> Path:
     path = Path(path)
     if path.exists() and not force:
         raise DataError(path, "already exists (use --force to overwrite)")
+    # Fail before any work when the output cannot be created at all (so no other output is written first).
+    p = path.parent
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    if p.exists() and not p.is_dir():
+        raise DataError(path, "cannot write the output: a folder above it is a file")
     return path
+
+
+def _cannot_write(path: Path, e: OSError) -> DataError:
+    """An output that cannot be created (parent is a file, no permission, disk full) as a one-line error."""
+    return DataError(path, f"cannot write the output ({e.strerror or e})")
+
+
+def _make_parent(path: Path) -> list[Path]:
+    """Create the missing folders above `path`; returns those it created, outermost first."""
+    created, p = [], path.parent
+    while not p.exists() and p != p.parent:
+        created.append(p)
+        p = p.parent
+    created.reverse()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise DataError(path, "cannot write the output: a folder above it is a file") from None
+    except OSError as e:
+        raise _cannot_write(path, e) from None
+    return created
+
+
+def _remove_created(created: list[Path]) -> None:
+    """Undo `_make_parent` after a failed run (only folders that are still empty)."""
+    for p in reversed(created):
+        with contextlib.suppress(OSError):
+            p.rmdir()
 
 
 def write_bytes(path: str | Path, data: bytes) -> None:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    if path.is_dir():
+        raise DataError(path, "is a folder, expected a file name for the output")
+    created = _make_parent(path)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as e:
+        _remove_created(created)
+        raise _cannot_write(path, e) from None
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        _remove_created(created)
+        if isinstance(e, OSError):
+            raise _cannot_write(path, e) from None
         raise
 
 
@@ -87,18 +130,30 @@ def atomic_dir(path: str | Path, force: bool = False):
     """
     path = Path(path)
     check_output(path, force)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    created = _make_parent(path)
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    except OSError as e:
+        _remove_created(created)
+        raise _cannot_write(path, e) from None
     try:
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        _remove_created(created)
         raise
     old = None
-    if path.exists():
-        old = path.with_name(f".{path.name}.old.{os.getpid()}")
-        os.replace(path, old)
-    os.replace(tmp, path)
+    try:
+        if path.exists():
+            old = path.with_name(f".{path.name}.old.{os.getpid()}")
+            os.replace(path, old)
+        os.replace(tmp, path)
+    except OSError as e:
+        if old is not None and not path.exists():
+            os.replace(old, path)
+        shutil.rmtree(tmp, ignore_errors=True)
+        _remove_created(created)
+        raise _cannot_write(path, e) from None
     if old is not None:
         if old.is_dir():
             shutil.rmtree(old, ignore_errors=True)

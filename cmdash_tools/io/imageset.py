@@ -145,9 +145,24 @@ class ImageSet:
         if (w, h) != (self.width, self.height):
             raise DataError(path, f"is {w}x{h}, set.json says {self.width}x{self.height}")
 
+    def require_frames(self) -> None:
+        """DataError unless the set has at least one frame (a command on an empty set has nothing to do)."""
+        if not self.frames:
+            raise DataError(self.json_path, "has no frames")
+
     def require_kind(self, kind: str) -> None:
         if self.kind != kind:
             raise DataError(self.json_path, f"is a set of kind {self.kind!r}, this command needs kind {kind!r}")
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _inside_set(name: str) -> bool:
+    """A frame's file must be a relative path that stays inside the set's folder (a set is self-contained)."""
+    p = Path(name)
+    return bool(name) and not p.is_absolute() and ".." not in p.parts
 
 
 def load_imageset(path: str | Path) -> ImageSet:
@@ -167,8 +182,11 @@ def load_imageset(path: str | Path) -> ImageSet:
     if not isinstance(cam, dict):
         raise DataError(jp, "missing camera entry")
     for k in ("width", "height", "fx", "fy", "cx", "cy"):
-        if not isinstance(cam.get(k), (int, float)):
+        if not _is_number(cam.get(k)):
             raise DataError(jp, f"camera entry lacks a number {k!r}")
+    for k in ("width", "height"):
+        if not isinstance(cam[k], int) or cam[k] < 1:
+            raise DataError(jp, f"camera {k} must be a positive integer (pixels), got {cam[k]!r}")
     classes = meta.get("classes", CANONICAL_CLASSES)
     if not (isinstance(classes, list) and classes and all(isinstance(c, str) for c in classes)):
         raise DataError(jp, "classes must be a non-empty list of names")
@@ -182,17 +200,34 @@ def load_imageset(path: str | Path) -> ImageSet:
     for k, fr in enumerate(raw):
         if not isinstance(fr, dict) or not isinstance(fr.get("id"), str) or not isinstance(fr.get("image"), str):
             raise DataError(jp, f"frame entry {k} needs string 'id' and 'image'")
+        if not fr["id"] or any(c in fr["id"] for c in "/\\\0") or fr["id"] in (".", ".."):
+            raise DataError(jp, f"frame id {fr['id']!r} cannot name a file (outputs are written as <id>.png)")
+        for key in ("image", "mask"):
+            name = fr.get(key)
+            if key == "mask" and name is None:
+                continue
+            if not isinstance(name, str) or not _inside_set(name):
+                raise DataError(jp, f"frame {fr['id']}: {key} must be a relative file name inside the set "
+                                    f"folder, got {name!r}")
         if fr["id"] in seen:
             raise DataError(jp, f"duplicate frame id {fr['id']!r}")
         seen.add(fr["id"])
         pose = fr.get("camera_pose")
         if pose is not None:
-            pose = np.asarray(pose, dtype=float)
+            try:
+                pose = np.asarray(pose, dtype=float)
+            except (TypeError, ValueError):
+                pose = np.full(1, np.nan)
             if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
                 raise DataError(jp, f"frame {fr['id']}: camera_pose must be a finite 4x4 matrix")
         rp = fr.get("robot_pose")
-        if rp is not None and (not isinstance(rp, list) or len(rp) != 3):
-            raise DataError(jp, f"frame {fr['id']}: robot_pose must be [x, y, theta]")
+        if rp is not None and (not isinstance(rp, list) or len(rp) != 3 or not all(_is_number(x) for x in rp)
+                               or not np.all(np.isfinite(rp))):
+            raise DataError(jp, f"frame {fr['id']}: robot_pose must be [x, y, theta], finite numbers")
+        if fr.get("truth") is not None and not isinstance(fr["truth"], dict):
+            raise DataError(jp, f"frame {fr['id']}: truth must be an object")
+        if fr.get("surface") is not None and not isinstance(fr["surface"], str):
+            raise DataError(jp, f"frame {fr['id']}: surface must be a name (string)")
         frames.append(FrameRecord(id=fr["id"], image=fr["image"], mask=fr.get("mask"), surface=fr.get("surface"),
                                   camera_pose=pose, robot_pose=rp, truth=fr.get("truth"),
                                   extra={k2: v for k2, v in fr.items() if k2 not in known}))

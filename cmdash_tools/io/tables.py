@@ -32,6 +32,8 @@ KIND_NAMES = {v: k for k, v in KINDS.items()}
 DTYPES = {1: np.dtype("<u1"), 2: np.dtype("<u2"), 3: np.dtype("<i2"), 4: np.dtype("<f4")}
 DTYPE_CODES = {np.dtype("u1"): 1, np.dtype("u2"): 2, np.dtype("i2"): 3, np.dtype("f4"): 4}
 KIND_DTYPE = {"radius": 1, "correction": 1, "colortable": 1, "odometry": 4, "kick": 4}
+# The array rank of the kinds whose shape is fixed: radius (H, W), correction (R, 256), colour table (NY, NU, NV).
+KIND_NDIM = {"radius": 2, "correction": 2, "colortable": 3}
 MANIFEST = "manifest.json"
 BUNDLE_FORMAT = "cmdash-tables/1"
 
@@ -84,8 +86,12 @@ def decode_table(data: bytes, source: str | Path, expected_kind: str | None = No
     if zlib.crc32(payload) != crc:
         raise DataError(source, "checksum mismatch (corrupted table)")
     arr = np.frombuffer(payload, dtype=DTYPES[dtype]).reshape(dims)
-    while arr.ndim > 1 and arr.shape[-1] == 1:
-        arr = arr[..., 0]
+    if kname in KIND_NDIM:
+        # A kind of fixed rank keeps it, even where a dimension is 1 (a 32x64x1 colour table).
+        arr = arr.reshape(dims[:KIND_NDIM[kname]])
+    else:
+        while arr.ndim > 1 and arr.shape[-1] == 1:
+            arr = arr[..., 0]
     return TableHeader(version, kname, dims, DTYPES[dtype], length, crc), arr
 
 
@@ -167,10 +173,31 @@ def load_bundle(path: str | Path) -> Bundle:
     root = Path(path)
     if not root.is_dir():
         raise DataError(root, "no such table bundle (expected a folder with manifest.json)")
-    m = read_json(root / MANIFEST, BUNDLE_FORMAT)
+    mp = root / MANIFEST
+    m = read_json(mp, BUNDLE_FORMAT)
     if not isinstance(m.get("tables"), dict):
-        raise DataError(root / MANIFEST, "manifest has no tables object")
+        raise DataError(mp, "manifest has no tables object")
+    for name, entry in m["tables"].items():
+        if not isinstance(entry, dict):
+            raise DataError(mp, f"table {name!r}: entry must be an object with file and kind")
+        if not _inside_bundle(entry.get("file")):
+            raise DataError(mp, f"table {name!r}: file must be a relative file name inside the bundle, "
+                                f"got {entry.get('file')!r}")
+        if entry.get("kind") not in KINDS:
+            raise DataError(mp, f"table {name!r}: unknown kind {entry.get('kind')!r}, expected one of "
+                                f"{', '.join(KINDS)}")
+    files = m.get("files", {})
+    if not isinstance(files, dict):
+        raise DataError(mp, "files must be an object of name: file")
+    for name, f in files.items():
+        if not _inside_bundle(f):
+            raise DataError(mp, f"file {name!r}: must be a relative file name inside the bundle, got {f!r}")
     return Bundle(root, m)
+
+
+def _inside_bundle(name) -> bool:
+    """A bundle is self-contained: each file it lists is a relative path that stays inside it."""
+    return isinstance(name, str) and bool(name) and not Path(name).is_absolute() and ".." not in Path(name).parts
 
 
 class BundleWriter:
@@ -185,9 +212,14 @@ class BundleWriter:
         self.files: dict[str, tuple[str, object]] = {}
         self.dirs: dict[str, Path] = {}
         self.base_manifest = base.manifest if base else None
+        # Tables carried over from `base` unchanged, checked before they are written: the output must
+        # be a bundle the robot can load, so a corrupt input table stops the run (naming its file)
+        # unless this run replaces it.
+        self._carried: dict[str, Path] = {}
         if base is not None:
             for name, entry in base.tables.items():
                 self.tables[name] = (base.raw(name), dict(entry))
+                self._carried[name] = base.path(name)
             for name, fname in base.manifest.get("files", {}).items():
                 self.files[name] = (fname, read_json(base.root / fname))
             if (base.root / "reports").is_dir():
@@ -204,6 +236,7 @@ class BundleWriter:
                                 **(provenance or {})}}
         entry.update(meta)
         self.tables[name] = (data, entry)
+        self._carried.pop(name, None)
 
     def add_json(self, name: str, obj, file: str | None = None) -> None:
         self.files[name] = (file or f"{name}.json", obj)
@@ -214,6 +247,8 @@ class BundleWriter:
 
     def write(self, out: str | Path, force: bool = False) -> Path:
         out = Path(out)
+        for name, src in self._carried.items():
+            decode_table(self.tables[name][0], src, self.tables[name][1]["kind"])
         same = self.base_manifest is not None and out.exists()
         with atomic_dir(out, force or same) as tmp:
             for name, (data, entry) in self.tables.items():
