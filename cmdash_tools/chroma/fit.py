@@ -268,6 +268,11 @@ def fit_channel(obj, scaling: Scaling, options: FitOptions | None = None) -> Cha
             stop = _STOP.get(opt.last_optimize_result(), str(opt.last_optimize_result()))
         except nlopt.RoundoffLimited:
             stop = "roundoff"
+        except (RuntimeError, ValueError) as e:
+            # nlopt's generic failure (degenerate data): the best point seen so far still stands.
+            stop = f"failure: {e}"
+            history.append(best["f"])
+            break
         history.append(best["f"])
         x = best["x"]
         if run > 0:
