@@ -1,0 +1,554 @@
+"""Scoring the onboard detectors against a set's truth, and the driver behind `cmdash eval vision`.
+
+The rules (docs/vision.md, "Scoring"):
+
+- Lines. A detected line matches a true one when their directions differ by under 5 degrees, both
+  detected endpoints lie within 4 px of the true line (perpendicular distance to the line through
+  the true segment), and their extents along the true line overlap by at least half the shorter one.
+  Matching is one-to-one, best (smallest mean endpoint distance) first. Truth lines count when they
+  are at least 8 px long in the image and come within 3 m of the robot (the nearest point of the
+  segment on the ground); a detection that matches a truth line outside that range, or is itself
+  shorter than 8 px or farther than 3 m, is neither a hit nor a false positive.
+  Endpoint error: the mean perpendicular distance (px) of a match's two detected endpoints to the true
+  line; orientation error: the angle between them (deg); robot-frame error: the same perpendicular
+  distance on the ground (mm). The along-line end error is reported beside it.
+- Corners match within 6 px in the image, one-to-one, nearest first, whatever their type; they count
+  within the same 3 m. Type accuracy is over matches. Robot-frame error is the ground distance
+  between matched corners (mm), and that over the true corner's range for true corners within 1.5 m.
+- The centre circle is found in a frame when a detection lies within 8 px of the true centre's pixel.
+  Found rate over frames whose truth has the circle within 1.5 m; false rate over frames whose truth
+  has no circle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+LINE_ANGLE_DEG = 5.0
+LINE_ENDPOINT_PX = 4.0
+LINE_OVERLAP = 0.5
+LINE_MIN_PX = 8.0
+LINE_MAX_RANGE_MM = 3000.0
+CORNER_PX = 6.0
+CORNER_MAX_RANGE_MM = 3000.0
+CORNER_ROBOT_RANGE_MM = 1500.0
+CIRCLE_PX = 8.0
+CIRCLE_RANGE_MM = 1500.0
+
+
+# ---------------------------------------------------------------- geometry
+def _seg(item, key="image") -> np.ndarray:
+    return np.asarray(item[key], float).reshape(2, 2)
+
+
+def _seg_len(s: np.ndarray) -> float:
+    return float(np.hypot(*(s[1] - s[0])))
+
+
+def _perp(points: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """Distances of points (N, 2) to the infinite line through seg."""
+    d = seg[1] - seg[0]
+    L = max(float(np.hypot(*d)), 1e-12)
+    n = np.array([-d[1], d[0]]) / L
+    return np.abs((np.atleast_2d(points) - seg[0]) @ n)
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle between two undirected segments, degrees in [0, 90]."""
+    da, db = a[1] - a[0], b[1] - b[0]
+    c = abs(float(da @ db)) / max(float(np.hypot(*da) * np.hypot(*db)), 1e-12)
+    return math.degrees(math.acos(min(1.0, c)))
+
+
+def _overlap(det: np.ndarray, tru: np.ndarray) -> float:
+    """Length of the overlap of det and tru along tru's direction (px)."""
+    d = tru[1] - tru[0]
+    L = max(float(np.hypot(*d)), 1e-12)
+    t = d / L
+    a = sorted([0.0, L])
+    b = sorted(float((p - tru[0]) @ t) for p in det)
+    return max(0.0, min(a[1], b[1]) - max(a[0], b[0]))
+
+
+def _range_of_segment(robot_seg: np.ndarray) -> float:
+    """Distance (mm) from the robot-frame origin to the nearest point of a ground segment."""
+    a, b = robot_seg
+    d = b - a
+    L2 = float(d @ d)
+    t = 0.0 if L2 < 1e-12 else float(np.clip(-(a @ d) / L2, 0.0, 1.0))
+    return float(np.hypot(*(a + t * d)))
+
+
+def line_match(det: dict, tru: dict) -> dict | None:
+    """The figures of a detected/true line pair when they match by the rules, else None."""
+    ds, ts = _seg(det), _seg(tru)
+    ang = _angle_deg(ds, ts)
+    if ang >= LINE_ANGLE_DEG:
+        return None
+    perp = _perp(ds, ts)
+    if perp.max() > LINE_ENDPOINT_PX:
+        return None
+    ov = _overlap(ds, ts)
+    if ov < LINE_OVERLAP * min(_seg_len(ds), _seg_len(ts)):
+        return None
+    return {"angle_deg": ang, "endpoint_px": float(perp.mean())}
+
+
+def _line_counts(item: dict) -> bool:
+    """Whether a line (true or detected) is in the scored range: >= 8 px long and within 3 m."""
+    if _seg_len(_seg(item)) < LINE_MIN_PX:
+        return False
+    if "robot" not in item:
+        return False
+    return _range_of_segment(_seg(item, "robot")) <= LINE_MAX_RANGE_MM
+
+
+def _along_end_error(ds: np.ndarray, ts: np.ndarray) -> float:
+    """Mean distance along the true line between each detected end and the true end nearest it."""
+    d = ts[1] - ts[0]
+    L = max(float(np.hypot(*d)), 1e-12)
+    t = d / L
+    s = sorted(float((p - ts[0]) @ t) for p in ds)
+    return 0.5 * (abs(s[0]) + abs(s[1] - L))
+
+
+@dataclass
+class _Acc:
+    tp: int = 0
+    fp: int = 0
+    fn: int = 0
+
+
+def score_lines(pairs: list[tuple[dict, dict]]) -> dict:
+    """Line figures over frames: pairs of (truth, detections) dicts, each with a "lines" list."""
+    acc = _Acc()
+    ends, along, angles, robot_err, robot_rel = [], [], [], [], []
+    per_frame = []
+    for truth, det in pairs:
+        T = truth.get("lines")
+        if T is None:
+            continue
+        D = det.get("lines", [])
+        cand = []
+        for i, dl in enumerate(D):
+            for j, tl in enumerate(T):
+                m = line_match(dl, tl)
+                if m is not None:
+                    cand.append((m["endpoint_px"] + 0.05 * m["angle_deg"], i, j, m))
+        cand.sort(key=lambda c: c[0])
+        used_d, used_t, matches = set(), set(), {}
+        for _, i, j, m in cand:
+            if i in used_d or j in used_t:
+                continue
+            used_d.add(i)
+            used_t.add(j)
+            matches[j] = (i, m)
+        tp = fp = fn = 0
+        for j, tl in enumerate(T):
+            if not _line_counts(tl):
+                continue
+            if j in matches:
+                i, m = matches[j]
+                tp += 1
+                ends.append(m["endpoint_px"])
+                angles.append(m["angle_deg"])
+                ds, ts = _seg(D[i]), _seg(tl)
+                along.append(_along_end_error(ds, ts))
+                if "robot" in D[i] and "robot" in tl:
+                    e = float(_perp(_seg(D[i], "robot"), _seg(tl, "robot")).mean())
+                    robot_err.append(e)
+                    robot_rel.append(e / max(_range_of_segment(_seg(tl, "robot")), 1.0))
+            else:
+                fn += 1
+        for i, dl in enumerate(D):
+            if i not in used_d and _line_counts(dl):
+                fp += 1
+        acc.tp += tp
+        acc.fp += fp
+        acc.fn += fn
+        per_frame.append({"tp": tp, "fp": fp, "fn": fn})
+    return {
+        "true": acc.tp + acc.fn, "detected": acc.tp + acc.fp, "matched": acc.tp,
+        "precision": _ratio(acc.tp, acc.tp + acc.fp), "recall": _ratio(acc.tp, acc.tp + acc.fn),
+        "endpoint_error_px": _mean(ends), "endpoint_error_px_p90": _pct(ends, 90),
+        "orientation_error_deg": _mean(angles), "orientation_error_deg_p90": _pct(angles, 90),
+        "end_along_error_px_median": _pct(along, 50),
+        "robot_error_mm": _mean(robot_err), "robot_error_rel": _mean(robot_rel),
+        "per_frame": per_frame,
+    }
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def score_corners(pairs: list[tuple[dict, dict]]) -> dict:
+    """Corner figures over frames: pairs of (truth, detections) dicts, each with a "corners" list."""
+    tp = fp = fn = 0
+    type_ok = 0
+    rel, rel_all, heading, abs_mm = [], [], [], []
+    confusion: dict[str, dict[str, int]] = {}
+    for truth, det in pairs:
+        T = truth.get("corners")
+        if T is None:
+            continue
+        D = det.get("corners", [])
+
+        def counts(c):
+            return "robot" in c and float(np.hypot(*c["robot"])) <= CORNER_MAX_RANGE_MM
+
+        cand = []
+        for i, dc in enumerate(D):
+            for j, tc in enumerate(T):
+                dist = float(np.hypot(*(np.asarray(dc["image"], float) - np.asarray(tc["image"], float))))
+                if dist <= CORNER_PX:
+                    cand.append((dist, i, j))
+        cand.sort()
+        used_d, used_t = set(), {}
+        for dist, i, j in cand:
+            if i in used_d or j in used_t:
+                continue
+            used_d.add(i)
+            used_t[j] = i
+        for j, tc in enumerate(T):
+            if not counts(tc):
+                continue
+            if j not in used_t:
+                fn += 1
+                continue
+            dc = D[used_t[j]]
+            tp += 1
+            row = confusion.setdefault(tc["type"], {})
+            row[dc["type"]] = row.get(dc["type"], 0) + 1
+            if dc["type"] == tc["type"]:
+                type_ok += 1
+                if "heading" in dc and "heading" in tc:
+                    h = _wrap(float(dc["heading"]) - float(tc["heading"]))
+                    if tc["type"] == "X":  # an X's heading is a direction modulo pi
+                        h = (h + math.pi / 2) % math.pi - math.pi / 2
+                    heading.append(abs(math.degrees(h)))
+            if "robot" in dc:
+                rng = float(np.hypot(*tc["robot"]))
+                e = float(np.hypot(*(np.asarray(dc["robot"], float) - np.asarray(tc["robot"], float))))
+                rel_all.append(e / max(rng, 1.0))
+                abs_mm.append(e)
+                if rng <= CORNER_ROBOT_RANGE_MM:
+                    rel.append(e / max(rng, 1.0))
+        for i, dc in enumerate(D):
+            if i not in used_d and counts(dc):
+                fp += 1
+    return {
+        "true": tp + fn, "detected": tp + fp, "matched": tp,
+        "precision": _ratio(tp, tp + fp), "recall": _ratio(tp, tp + fn),
+        "type_accuracy": _ratio(type_ok, tp), "type_confusion": confusion,
+        "robot_error_rel_within_1500": _mean(rel), "robot_error_rel_within_1500_p90": _pct(rel, 90),
+        "robot_error_rel_within_1500_n": len(rel), "robot_error_rel_all": _mean(rel_all),
+        "robot_error_mm": _mean(abs_mm),
+        "heading_error_deg": _mean(heading),
+    }
+
+
+def score_circle(pairs: list[tuple[dict, dict]]) -> dict:
+    """Centre-circle figures over frames: pairs of (truth, detections) with "center_circle" entries."""
+    vis = found = absent = false = misplaced = 0
+    pos_err, robot_err, heading_err = [], [], []
+    for truth, det in pairs:
+        if "center_circle" not in truth:
+            continue
+        tc, dc = truth["center_circle"], det.get("center_circle")
+        if tc is None:
+            absent += 1
+            false += dc is not None
+            continue
+        near = "robot" in tc and float(np.hypot(*tc["robot"])) <= CIRCLE_RANGE_MM
+        hit = False
+        if dc is not None:
+            e = float(np.hypot(*(np.asarray(dc["image"], float) - np.asarray(tc["image"], float))))
+            hit = e <= CIRCLE_PX
+            if not hit:
+                misplaced += 1
+            elif near:
+                pos_err.append(e)
+                if "robot" in dc:
+                    robot_err.append(float(np.hypot(*(np.asarray(dc["robot"], float) -
+                                                      np.asarray(tc["robot"], float)))))
+                if "heading" in dc and "heading" in tc:
+                    h = (float(dc["heading"]) - float(tc["heading"]) + math.pi / 2) % math.pi - math.pi / 2
+                    heading_err.append(abs(math.degrees(h)))
+        if near:
+            vis += 1
+            found += hit
+    return {
+        "frames_visible_within_1500": vis, "found": found, "found_rate": _ratio(found, vis),
+        "frames_without": absent, "false_detections": false, "false_rate": _ratio(false, absent),
+        "misplaced": misplaced, "image_error_px": _mean(pos_err), "robot_error_mm": _mean(robot_err),
+        "heading_error_deg": _mean(heading_err),
+    }
+
+
+def _ratio(a: int, b: int) -> float | None:
+    return None if b == 0 else a / b
+
+
+def _mean(x) -> float | None:
+    return None if not x else float(np.mean(x))
+
+
+def _pct(x, q) -> float | None:
+    return None if not x else float(np.percentile(x, q))
+
+
+# ---------------------------------------------------------------- the `cmdash eval vision` driver
+# The issue's targets (docs/vision.md): figure -> (target, "min" or "max").
+TARGETS = {
+    ("lines", "precision"): (0.95, "min"), ("lines", "recall"): (0.90, "min"),
+    ("lines", "endpoint_error_px"): (1.5, "max"), ("lines", "orientation_error_deg"): (2.0, "max"),
+    ("corners", "precision"): (0.90, "min"), ("corners", "recall"): (0.80, "min"),
+    ("corners", "type_accuracy"): (0.90, "min"), ("corners", "robot_error_rel_within_1500"): (0.05, "max"),
+    ("center_circle", "found_rate"): (0.80, "min"), ("center_circle", "false_rate"): (0.02, "max"),
+}
+WIDTH_BANDS = ((0.0, 1.0), (1.0, 1.5), (1.5, 2.0), (2.0, 3.0), (3.0, 5.0), (5.0, float("inf")))
+BASELINES = ("lsd", "contours")
+
+
+def lines_by_width(pairs: list[tuple[dict, dict]]) -> list[dict]:
+    """Recall of the scored truth lines by their widest image width (truth's `width_px`, when given)."""
+    rows = {b: [0, 0] for b in WIDTH_BANDS}
+    for truth, det in pairs:
+        for tl in truth.get("lines") or []:
+            if not _line_counts(tl) or "width_px" not in tl:
+                continue
+            w = max(float(x) for x in tl["width_px"])
+            hit = any(line_match(dl, tl) is not None for dl in det.get("lines", []))
+            for b in WIDTH_BANDS:
+                if b[0] <= w < b[1]:
+                    rows[b][0] += 1
+                    rows[b][1] += hit
+    return [{"width_px": f"{lo:g}-{hi:g}" if hi != float("inf") else f">={lo:g}", "true": n,
+             "recall": _ratio(k, n)} for (lo, hi), (n, k) in rows.items()]
+
+
+def targets_report(figures: dict) -> dict:
+    out = {}
+    for (part, key), (target, kind) in TARGETS.items():
+        v = figures.get(part, {}).get(key)
+        met = None if v is None else (v >= target if kind == "min" else v <= target)
+        out[f"{part}.{key}"] = {"value": v, "target": target, "kind": kind, "met": met}
+    return out
+
+
+def _color(c):
+    return tuple(int(x) for x in c)
+
+
+def overlay(frame_yuv: np.ndarray, truth: dict, det: dict, baseline: dict | None = None, scale: int = 3) -> np.ndarray:
+    """RGB drawing of a frame with the truth (green), our detections (red) and a baseline's (blue)."""
+    import cv2
+
+    from .report import yuv_to_rgb
+
+    img = np.repeat(np.repeat(yuv_to_rgb(frame_yuv), scale, 0), scale, 1)
+    img = np.ascontiguousarray((img.astype(np.float32) * 0.7).astype(np.uint8))
+
+    def P(p):
+        return (int(round((p[0] + 0.5) * scale - 0.5)), int(round((p[1] + 0.5) * scale - 0.5)))
+
+    def draw(d, col, thick, mark):
+        for ln in d.get("lines", []):
+            cv2.line(img, P(ln["image"][0]), P(ln["image"][1]), col, thick, cv2.LINE_AA)
+        for c in d.get("corners", []):
+            cv2.circle(img, P(c["image"]), 3 * scale if mark else 2 * scale, col, 1, cv2.LINE_AA)
+            cv2.putText(img, c["type"], (P(c["image"])[0] + 2 * scale, P(c["image"])[1] - 2 * scale),
+                        cv2.FONT_HERSHEY_SIMPLEX, 0.35, col, 1, cv2.LINE_AA)
+        cc = d.get("center_circle")
+        if cc:
+            cv2.drawMarker(img, P(cc["image"]), col, cv2.MARKER_CROSS if mark else cv2.MARKER_TILTED_CROSS,
+                           6 * scale, 1)
+        for r in d.get("robots", []):
+            b = r["bbox"]
+            cv2.rectangle(img, P((b[0] - 0.5, b[1] - 0.5)), P((b[2] + 0.5, b[3] + 0.5)), col, 1)
+        if d.get("ball"):
+            cv2.circle(img, P(d["ball"]["image"]), max(2, int(d["ball"]["radius_px"] * scale)), col, 1)
+
+    draw(truth, _color((60, 230, 60)), 1, True)
+    if baseline is not None:
+        draw(baseline, _color((70, 120, 255)), 1, False)
+    draw(det, _color((255, 60, 40)), 1, False)
+    return img
+
+
+def _pick_samples(imageset, n: int) -> list[int]:
+    """Frames to draw: the richest in truth first (lines, corners, a circle), spread over the set."""
+    def richness(i):
+        t = imageset.frames[i].truth or {}
+        return len(t.get("lines") or []) + 2 * len(t.get("corners") or []) + 3 * (t.get("center_circle") is not None)
+
+    order = sorted(range(len(imageset)), key=lambda i: (-richness(i), i))
+    return sorted(order[:n])
+
+
+def _strip(d: dict) -> dict:
+    return {k: v for k, v in d.items() if k != "per_frame"}
+
+
+def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselines: tuple = (), samples: int = 6,
+                    force: bool = False, line_params: dict | None = None, progress=None) -> dict:
+    """Detect on every frame of a labelled field set and score against its truth.
+
+    Writes REPORT_DIR atomically: index.html (figures, targets, overlays), report.json (the figures),
+    detections.json (cmdash-detections/1) and overlay PNGs. Returns the figures (see docs/vision.md).
+    `baselines`: any of "lsd" (lines and corners by OpenCV's LSD + the same pairing) and "contours"
+    (robots by OpenCV contours), scored by the same rules and timed in the same run.
+    """
+    import contextlib
+    import time
+
+    from ..detect.frame import (DETECTIONS_FORMAT, FrameSource, _check_posed, detect_lines, detect_robots,
+                                robot_boxes, robots_available)
+    from ..errors import DataError
+    from ..io.atomic import atomic_dir, write_json
+    from ..io.imageset import load_imageset
+    from .report import Report, contact_sheet
+
+    for b in baselines:
+        if b not in BASELINES:
+            raise ValueError(f"unknown baseline {b!r}")
+    imageset = load_imageset(set_path)
+    _check_posed(imageset)
+    if not any(f.truth is not None for f in imageset.frames):
+        raise DataError(imageset.json_path, "no frame has truth to score against")
+    src = FrameSource(imageset, tables=tables, masks=masks)
+    have_robots = robots_available()
+    pairs, base_pairs, robot_base_pairs, doc_frames = [], [], [], []
+    t_ours = t_base = 0.0
+    draw_ids = set(_pick_samples(imageset, samples))
+    drawings = []
+    it = range(len(imageset))
+    bar = progress(it) if progress else contextlib.nullcontext(it)
+    with bar as frames_iter:
+        for i in frames_iter:
+            fr = imageset.frames[i]
+            cm = src.classmap(i)
+            cam = imageset.camera(i)
+            rb = detect_robots(cm, cam, src.classes)
+            boxes = robot_boxes(rb)
+            t0 = time.perf_counter()
+            det = detect_lines(cm, cam, src.classes, params=line_params, occluders=boxes)
+            t_ours += time.perf_counter() - t0
+            det.update(rb)
+            truth = fr.truth or {}
+            pairs.append((truth, det))
+            doc_frames.append({"id": fr.id, "detections": det})
+            base = None
+            if "lsd" in baselines:
+                from ..detect.baseline_lsd import detect_lines_lsd
+
+                yuv = src.frame(i)
+                t0 = time.perf_counter()
+                base = detect_lines_lsd(yuv, cm, cam, src.classes, params=line_params, occluders=boxes)
+                t_base += time.perf_counter() - t0
+                base_pairs.append((truth, base))
+            if "contours" in baselines:
+                from ..detect.baseline_contours import detect_robots_contours
+
+                robot_base_pairs.append((truth, detect_robots_contours(cm, cam, src.classes)))
+            if i in draw_ids:
+                drawings.append((fr.id, overlay(src.frame(i), truth, det, base)))
+
+    n = max(len(pairs), 1)
+    figures = {"set": str(imageset.root), "frames": len(pairs), "source": src.kind,
+               "tables": None if src.tables is None else str(src.tables), "baselines": list(baselines),
+               "lines": _strip(score_lines(pairs)), "corners": score_corners(pairs),
+               "center_circle": score_circle(pairs), "lines_by_width": lines_by_width(pairs),
+               "speed": {"line_stage_ms_per_frame": 1000 * t_ours / n}}
+    if have_robots:
+        from .robots import score_ball, score_robots
+
+        figures["robots"] = score_robots(pairs)
+        figures["ball"] = score_ball(pairs)
+    figures["targets"] = targets_report(figures)
+    if "lsd" in baselines:
+        bl = _strip(score_lines(base_pairs))
+        bc = score_corners(base_pairs)
+        figures["baseline_lsd"] = {"lines": bl, "corners": bc, "lines_by_width": lines_by_width(base_pairs),
+                                   "ms_per_frame": 1000 * t_base / n}
+        figures["speed"]["baseline_lsd_ms_per_frame"] = 1000 * t_base / n
+        figures["speed"]["speedup_vs_lsd"] = t_base / max(t_ours, 1e-12)
+        figures["comparison_lsd"] = _comparison(figures, bl, bc)
+    if "contours" in baselines and have_robots:
+        from .robots import score_robots
+
+        figures["baseline_contours"] = {"robots": score_robots(robot_base_pairs)}
+
+    with atomic_dir(out_dir, force) as tmp:
+        rep = Report(f"Vision: {imageset.root.name}")
+        _write_report(rep, figures, drawings)
+        rep.numbers = figures
+        rep.write(tmp)
+        write_json(tmp / "detections.json", {"format": DETECTIONS_FORMAT, "set": str(imageset.root),
+                                             "source": src.kind, "frames": doc_frames})
+        if drawings:
+            from .report import save_png
+
+            save_png(tmp / "overlays.png", contact_sheet([d for _, d in drawings], cols=3))
+    figures["report"] = str(Path(out_dir) / "index.html")
+    return figures
+
+
+def _comparison(figures: dict, bl: dict, bc: dict) -> dict:
+    """Ours and the LSD baseline side by side: {figure: [ours, baseline]}."""
+    keys = [("lines", "precision"), ("lines", "recall"), ("lines", "endpoint_error_px"),
+            ("lines", "orientation_error_deg"), ("corners", "precision"), ("corners", "recall"),
+            ("corners", "type_accuracy")]
+    base = {"lines": bl, "corners": bc}
+    return {f"{p}.{k}": [figures[p].get(k), base[p].get(k)] for p, k in keys}
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, float):
+        return f"{v:.3f}"
+    return str(v)
+
+
+def _write_report(rep, figures: dict, drawings: list) -> None:
+    rep.text(f"{figures['frames']} frames of {figures['set']}; class maps from "
+             f"{'the set’s own masks' if figures['source'] == 'masks' else 'the bundle ' + str(figures['tables'])}. "
+             "Scoring rules: docs/vision.md.")
+    rep.heading("Targets")
+    rows = [[k, _fmt(t["value"]), ("≥ " if t["kind"] == "min" else "≤ ") + f"{t['target']:g}",
+             {True: "met", False: "NOT MET", None: "n/a"}[t["met"]]] for k, t in figures["targets"].items()]
+    rep.table(["figure", "value", "target", ""], rows)
+    rep.heading("Lines, corners, centre circle")
+    for part in ("lines", "corners", "center_circle"):
+        d = figures[part]
+        rows = [[k, _fmt(v)] for k, v in d.items() if not isinstance(v, (dict, list))]
+        rep.table(["figure", "ours"], rows, part)
+    rep.table(["widest image width", "true lines", "recall"],
+              [[r["width_px"], r["true"], _fmt(r["recall"])] for r in figures["lines_by_width"]],
+              "Line recall by the truth line's image width")
+    if "comparison_lsd" in figures:
+        rep.heading("Against the baseline: OpenCV LSD on Y + the same pairing")
+        rows = [[k, _fmt(a), _fmt(b)] for k, (a, b) in figures["comparison_lsd"].items()]
+        sp = figures["speed"]
+        rows.append(["line stage ms/frame", _fmt(sp["line_stage_ms_per_frame"]), _fmt(sp["baseline_lsd_ms_per_frame"])])
+        rep.table(["figure", "ours", "LSD baseline"], rows)
+    for part in ("robots", "ball"):
+        if part in figures:
+            d = figures[part]
+            rows = []
+            for k, v in d.items():
+                if isinstance(v, dict):
+                    rows += [[f"{k}.{k2}", _fmt(v2)] for k2, v2 in v.items() if not isinstance(v2, (dict, list))]
+                elif not isinstance(v, list):
+                    rows.append([k, _fmt(v)])
+            rep.table(["figure", "value"], rows, part)
+    if drawings:
+        rep.heading("Overlays: truth green, ours red" + (", LSD baseline blue" if "comparison_lsd" in figures else ""))
+        for fid, img in drawings:
+            rep.image(img, f"overlay_{fid}.png", f"frame {fid}")

@@ -1,0 +1,268 @@
+// Line vision (CMDash'05 report, section 2.1): field lines, their corners and the centre circle, from a
+// class map (one byte per pixel, a class index) and the camera pose of the frame.
+//
+//   class map --(white below the horizon)--> crack contours --(split at high curvature)--> pieces
+//   pieces --(straight, antiparallel, one line width apart, green on both outer sides)--> lines
+//   lines --(meet at right angles on the ground)--> L and T corners
+//   arcs --(centre hypotheses, the known ring fitted and checked through the camera, the halfway line,
+//           the two halves' triangles)--> centre circle, X corners
+// The steps and their parameters are described in docs/vision.md.
+//
+// Every output is in image coordinates (pixels, u right, v down, integer = pixel centre) and, through the
+// camera pose, on the ground in the robot frame (mm, x forward, y left). Thresholds are physical (the line
+// width in mm, projected through the camera at each place) or pixel quantisation, never tuned to one
+// renderer. All buffers are sized in init(); detect() allocates nothing and reports overflow in the stats.
+#pragma once
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "cmdash/camera.h"
+#include "cmdash/image.h"
+
+namespace cmdash {
+
+struct LineParams {
+  // The field (mm).
+  double line_width_mm = 25.0;
+  double circle_radius_mm = 180.0;  // to the line's centre
+  // Contours.
+  double horizon_margin_px = 1.0;   // pixels this close to the horizon are not ground
+  int min_contour_edges = 10;        // shorter white boundaries are noise
+  // Splitting and classifying (pixels: the crack contour's quantisation is +-0.5 px).
+  double split_tolerance_px = 1.0;   // polygon approximation tolerance
+  double merge_rms_px = 0.5;         // adjacent pieces merge when one line fits both this well...
+  double merge_angle_deg = 6.0;      // ...and their directions differ by less than this
+  double min_piece_px = 3.0;         // shorter straight pieces are not line borders
+  // Pairing the two borders of a line.
+  double pair_angle_deg = 12.0;      // borders' directions may differ by this much (perspective, noise)
+  double width_tolerance_px = 1.6;   // measured width may differ from the projected width by
+  double width_tolerance_rel = 0.45; //   max(px, rel * projected width)
+  double min_overlap_px = 2.0;
+  double min_green_fraction = 0.6;   // of the samples beyond each outer border
+  double min_interior_white = 0.85;  // of the samples between the two borders
+  double green_search_px = 3.0;      // how far beyond a border to look for green
+  int green_run_px = 3;              // green pixels in a row that make carpet
+  double min_line_px = 12.0;         // shorter lines are too short to tell from speckle
+  double thin_line_length_factor = 2.0;  // ...and lines under a pixel wide shorter than this times that
+  // Merging collinear line candidates (pieces broken by crossings or noise).
+  double line_merge_offset_px = 1.0;    // ends within max(this, half a line width) of the joint line
+  double line_merge_gap_widths = 3.0;   // a gap of up to this many line widths (+ 4 px) is bridged...
+  double line_merge_gap_mm = 300.0;     // ...and up to this on the ground when only green or unknown is in it
+  double occluded_fraction = 0.6;       // a line with this much of its length inside a robot's box is the robot's
+  // Corners.
+  double corner_ground_angle_tol_deg = 25.0;  // field corners are right angles on the ground
+  double corner_end_px = 3.0;                 // intersection within max(this, line width + 1) of an end = "end"
+  // Centre circle.
+  double circle_radius_tol = 0.3;    // relative, on the ground
+  double circle_max_center_disagreement_mm = 60.0;
+  double circle_min_green_fraction = 0.75;  // inside each half
+  double circle_min_ring_px = 1.0;    // ring samples thinner than this in the image are not judged
+  double circle_min_white = 0.65;     // of the judged ring samples
+  double max_range_mm = 4500.0;      // ground points farther than this are not used for arcs or the circle
+  // Capacities (overflow is reported in LineStats, never a crash).
+  int max_points = 0;      // crack edges kept per frame; 0 = width * height
+  int max_contours = 1024;
+  int max_pieces = 2048;
+  int max_pairs = 512;
+  int max_lines = 64;
+  int max_corners = 32;
+  int max_arcs = 64;
+};
+
+// A field line's centre segment.
+struct LinePercept {
+  float image[2][2] = {{0, 0}, {0, 0}};  // (u, v) of both ends, px
+  float robot[2][2] = {{0, 0}, {0, 0}};  // (x, y) of both ends on the ground, robot frame, mm
+  bool has_robot = false;                // both ends project onto the ground
+  float width_px = 0;                    // measured distance between the two borders
+  float expected_width_px = 0;           // the line width projected at the segment's middle
+  float green[2] = {0, 0};               // green fraction beyond each border
+  int pieces = 0;                        // border pairs merged into this line
+};
+
+struct CornerPercept {
+  char type = 'L';        // 'L', 'T' or 'X'
+  float image[2] = {0, 0};
+  float robot[2] = {0, 0};
+  bool has_robot = false;
+  float heading = 0;      // robot frame, rad: L along the bisector of its arms, T along the stem away from
+                          // the bar, X along the halfway line (modulo pi)
+  int line_a = -1, line_b = -1;  // the lines that make it (L: both arms; T: bar, stem), -1 for X
+};
+
+struct CirclePercept {
+  bool found = false;
+  float image[2] = {0, 0};   // the centre spot's pixel
+  float robot[2] = {0, 0};   // mm
+  float heading = 0;         // direction of the halfway line, robot frame, in [0, pi)
+  float radius_mm = 0;       // as measured from the two half-discs
+};
+
+struct LineStats {
+  int contours = 0, points = 0, pieces = 0, straight = 0, curved = 0, pairs = 0, arcs = 0, triangles = 0;
+  int circle_hypotheses = 0;
+  int circle_stage = 0;  // furthest check passed: 1 hypotheses, 2 ring, 3 halfway line, 4 halves, 5 found
+  float circle_best[4] = {0, 0, 0, 0};  // best refined hypothesis: ring samples seen, white, green in, out
+  int line_candidates = 0;
+  bool overflow_points = false, overflow_contours = false, overflow_pieces = false, overflow_pairs = false,
+       overflow_lines = false, overflow_corners = false, overflow_arcs = false;
+  bool overflow() const {
+    return overflow_points || overflow_contours || overflow_pieces || overflow_pairs || overflow_lines ||
+           overflow_corners || overflow_arcs;
+  }
+};
+
+enum class LineStatus { Ok = 0, NotInitialised, BadImage, BadClass };
+
+// The class indices the stage reads (-1: the class map has no such class). `unknown` is the class of
+// pixels the segmentation could not name (mixed pixels at a thin line's edge): a gap of unknown or green
+// between two collinear pieces of a line may be bridged, a gap of anything else (a robot) may not.
+struct LineClasses {
+  int green = -1;
+  int white = -1;
+  int unknown = -1;
+};
+const char* line_status_name(LineStatus s);
+
+// An inclusive pixel box of something standing on the field (a robot from the robot stage).
+struct ImageBox {
+  int u0, v0, u1, v1;
+};
+
+// A border segment found by some other means (the LSD baseline): image px, oriented so that white is on
+// its right-hand side (rotate the direction +90 degrees in image coordinates, v down).
+struct BorderSegment {
+  float u1, v1, u2, v2;
+};
+
+// The image width (px, measured across the line's image direction (tu, tv)) of a ground line of physical
+// width `width_mm` through pixel (u, v). False when (u, v) does not see the ground.
+bool projected_line_width(const Camera& cam, double u, double v, double tu, double tv, double width_mm,
+                          double* width_px);
+
+class LineDetector {
+ public:
+  explicit LineDetector(const LineParams& params = LineParams());
+  // Sizes every buffer for frames of width x height. False on a non-positive size.
+  bool init(int width, int height);
+  bool initialised() const { return width_ > 0; }
+  const LineParams& params() const { return p_; }
+
+  // Runs the whole stage on a class map (channels = 1) of the init size. Results stay valid until the next
+  // call.
+  // `occluders` (may be null): boxes of robots found by the robot stage; a line lying mostly inside one
+  // is part of that robot (its white legs and body), not a field line.
+  LineStatus detect(const ImageView& classmap, const LineClasses& classes, const Camera& cam,
+                    const ImageBox* occluders = nullptr, int n_occluders = 0);
+
+  // The same green-side checks, pairing, merging and corners, on border segments found elsewhere (the
+  // baseline); no contours and no circle.
+  LineStatus detect_from_borders(const ImageView& classmap, const LineClasses& classes, const Camera& cam,
+                                 const BorderSegment* borders, int n, const ImageBox* occluders = nullptr,
+                                 int n_occluders = 0);
+
+  int num_lines() const { return n_lines_; }
+  const LinePercept* lines() const { return lines_.data(); }
+  int num_corners() const { return n_corners_; }
+  const CornerPercept* corners() const { return corners_.data(); }
+  const CirclePercept& circle() const { return circle_; }
+  const LineStats& stats() const { return stats_; }
+
+  // For drawing and tests: the straight and curved pieces of the last detect() as
+  // (u1, v1, u2, v2, kind) with kind 0 straight, 1 curved (arc), 2 along the image edge or horizon.
+  int num_pieces() const { return n_pieces_; }
+  void piece(int i, float out[5]) const;
+
+  // Internal records (public so the implementation's helpers can name them; not part of the API).
+  struct Point {
+    std::int16_t x2, y2;  // twice the crack midpoint (half-integer pixel coordinates)
+    std::uint8_t dir, out;
+  };
+  struct Contour {
+    int begin, n;
+  };
+  struct Piece {
+    int contour, i0, i1;     // point range, unwrapped (i1 may exceed the contour's length)
+    double cx, cy, tx, ty;   // centroid; unit direction (white on the right)
+    double nx, ny, c;        // outward unit normal (non-white side), n . p = c
+    double s0, s1, rms;      // extent along t relative to the centroid; fit residual
+    float green, voidf;
+    std::uint8_t kind;       // 0 straight, 1 curved, 2 edge, 3 rejected (too short / too rough)
+  };
+  struct Pair {
+    int a, b;
+    double score, lo, hi;  // overlap interval along a's direction
+  };
+  struct Cand {
+    double nx, ny, c;      // centre line n . p = c
+    double tx, ty;         // direction
+    double s0, s1;         // extent along t (from the origin)
+    double width, wexp, weight;
+    double sn, sx, sy, sxx, sxy, syy;  // moments of the segment as a uniform mass (for joint fits)
+    float green[2];
+    int pieces;
+    bool alive;
+  };
+  struct Arc {
+    int contour, i0, i1;
+    double gx, gy, r, rms;   // ground circle fit (robot frame, mm)
+    bool inner;              // green (not white) towards the fitted centre: a half-disc's boundary
+    double e1[2], e2[2], apex[2];  // ground points of its ends and its farthest point from their chord
+    bool closed_ends;        // both ends meet straight pieces at a sharp ground corner
+  };
+
+ private:
+  LineParams p_;
+  int width_ = 0, height_ = 0, stride_ = 0;  // code buffer is (width + 2) x (height + 2)
+  std::vector<std::uint8_t> code_;     // 0 void, 1 white, 2 green, 3 other
+  std::vector<std::uint8_t> visited_;  // top crack of a white pixel already traced
+  std::vector<std::uint8_t> vmark_;    // polygon vertices, per point
+  std::vector<int> stack_;
+  std::vector<Point> points_;
+  std::vector<Contour> contours_;
+  std::vector<Piece> pieces_;
+  std::vector<Pair> pairs_;
+  std::vector<Cand> cands_;
+  std::vector<Arc> arcs_;
+  std::vector<LinePercept> lines_;
+  std::vector<CornerPercept> corners_;
+  std::vector<std::int16_t> row_lo_, row_hi_;
+  std::vector<double> pgeo_;          // per piece: ground (x, y) of both ends
+  std::vector<std::uint8_t> pvalid_;  // per piece: both ends on the ground within range
+  std::vector<float> pnorm_;          // per piece: ground direction of its outward normal
+  std::vector<std::uint8_t> pnorm_ok_;
+  std::vector<float> pbox_;           // per piece: ground centre and radius of its points
+  std::vector<float> gpt_;            // per contour point: ground (x, y), NaN off the ground
+  std::vector<float> gsc_;            // per contour point: depth direction, squared depth / lateral scales
+  CirclePercept circle_;
+  LineStats stats_;
+  int n_points_ = 0, n_contours_ = 0, n_pieces_ = 0, n_pairs_ = 0, n_cands_ = 0, n_arcs_ = 0;
+  int n_lines_ = 0, n_corners_ = 0;
+
+  LineStatus prepare(const ImageView& classmap, const LineClasses& classes, const Camera& cam);
+  bool gap_bridgeable(double ax, double ay, double bx, double by) const;
+  void trace_contours();
+  void split_contour(int ci, const Camera& cam);
+  void measure_sides(Piece& pc) const;
+  void find_arcs(int ci, int first_piece, const Camera& cam);
+  void pair_pieces(const Camera& cam);
+  void build_lines(const Camera& cam, const ImageBox* occluders, int n_occluders);
+  void find_corners(const Camera& cam);
+  void find_circle(const Camera& cam);
+  bool refine_circle(const Camera& cam, double* cx, double* cy) const;
+  int circle_evidence(const Camera& cam, double cx, double cy, double heading, bool split, int counts[2][6],
+                      int* in_view) const;
+  void add_x_corners(const Camera& cam);
+  std::uint8_t code_at(double u, double v) const {
+    const int x = static_cast<int>(u + 1.5) - 1, y = static_cast<int>(v + 1.5) - 1;  // round half up, >= -1
+    if (u < -1.5 || v < -1.5 || x > width_ || y > height_) return 0;
+    return code_[static_cast<std::size_t>(y + 1) * stride_ + (x + 1)];
+  }
+  // Point i of a contour, i unwrapped in 0..2n.
+  const Point& pt(const Contour& c, int i) const {
+    return points_[c.begin + (i < c.n ? i : i < 2 * c.n ? i - c.n : i - 2 * c.n)];
+  }
+};
+
+}  // namespace cmdash

@@ -1,0 +1,324 @@
+// The line stage on class maps rendered here by projecting ground geometry through the camera.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <random>
+#include <vector>
+
+#include "cmdash/lines.h"
+
+namespace {
+
+constexpr int kW = 208, kH = 160;
+constexpr std::uint8_t kNone = 0, kGreen = 1, kWhite = 2, kRed = 7;
+constexpr double kPi = 3.14159265358979323846;
+const cmdash::LineClasses kClasses{kGreen, kWhite, kNone};
+
+// The ERS-7 camera at (x0, 0, height) mm in the robot frame, panned by `pan`, tilted down by `tilt`,
+// rolled by `roll` (rad), as model/camera.py's camera_pose builds it.
+cmdash::Camera ers7(double height, double tilt, double pan = 0, double roll = 0, double x0 = 100) {
+  cmdash::Camera c;
+  c.fx = 104 / std::tan(28.45 * kPi / 180);
+  c.fy = 80 / std::tan(22.6 * kPi / 180);
+  const double Rl[3][3] = {{0, 0, 1}, {-1, 0, 0}, {0, -1, 0}};
+  const double cp = std::cos(pan), sp = std::sin(pan), ct = std::cos(tilt), st = std::sin(tilt);
+  const double cr = std::cos(roll), sr = std::sin(roll);
+  const double Rz[3][3] = {{cp, -sp, 0}, {sp, cp, 0}, {0, 0, 1}};
+  const double Ry[3][3] = {{ct, 0, st}, {0, 1, 0}, {-st, 0, ct}};
+  const double Rr[3][3] = {{cr, -sr, 0}, {sr, cr, 0}, {0, 0, 1}};
+  auto mul = [](const double A[3][3], const double B[3][3], double C[3][3]) {
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        C[i][j] = 0;
+        for (int k = 0; k < 3; ++k) C[i][j] += A[i][k] * B[k][j];
+      }
+  };
+  double A[3][3], B[3][3], R[3][3];
+  mul(Rz, Ry, A);
+  mul(A, Rl, B);
+  mul(B, Rr, R);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) c.T[i][j] = R[i][j];
+  c.T[0][3] = x0;
+  c.T[1][3] = 0;
+  c.T[2][3] = height;
+  return c;
+}
+
+// A class map: each pixel's ground point (robot frame) classified by `ground`, 3 x 3 samples a pixel
+// with the majority's class (else none), void above the horizon.
+std::vector<std::uint8_t> render(const cmdash::Camera& cam, const std::function<std::uint8_t(double, double)>& ground,
+                                 std::uint8_t sky = 9) {
+  std::vector<std::uint8_t> m(static_cast<std::size_t>(kW) * kH, sky);
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      int votes[256] = {0};
+      int n = 0;
+      for (int a = -1; a <= 1; ++a)
+        for (int b = -1; b <= 1; ++b) {
+          double x, y;
+          if (!cam.ground_point(u + a / 3.0, v + b / 3.0, &x, &y)) continue;
+          ++votes[ground(x, y)];
+          ++n;
+        }
+      if (n < 9) continue;
+      int best = 0;
+      for (int k = 1; k < 256; ++k)
+        if (votes[k] > votes[best]) best = k;
+      m[static_cast<std::size_t>(v) * kW + u] = votes[best] >= 5 ? static_cast<std::uint8_t>(best) : kNone;
+    }
+  return m;
+}
+
+double seg_dist(double px, double py, double ax, double ay, double bx, double by) {
+  const double dx = bx - ax, dy = by - ay;
+  double t = ((px - ax) * dx + (py - ay) * dy) / (dx * dx + dy * dy);
+  t = t < 0 ? 0 : t > 1 ? 1 : t;
+  return std::hypot(px - ax - t * dx, py - ay - t * dy);
+}
+
+// Distance (px) of image point p from the image of the ground line through robot-frame a, b.
+double image_dist_to_ground_line(const cmdash::Camera& cam, const float p[2], double ax, double ay, double bx,
+                                 double by) {
+  double u1, v1, u2, v2;
+  const double A[3] = {ax, ay, 0}, B[3] = {bx, by, 0};
+  cam.project(A, &u1, &v1);
+  cam.project(B, &u2, &v2);
+  const double dx = u2 - u1, dy = v2 - v1, L = std::hypot(dx, dy);
+  return std::fabs((p[0] - u1) * dy - (p[1] - v1) * dx) / L;
+}
+
+cmdash::ImageView view(const std::vector<std::uint8_t>& m) { return cmdash::make_view(m.data(), kW, kH, 1); }
+
+TEST(Lines, OneStraightLineIsItsCentreSegment) {
+  const cmdash::Camera cam = ers7(220, 0.5, 0.15);
+  // A line 25 mm wide along robot y at x = 500 mm.
+  const auto m = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  ASSERT_EQ(det.num_lines(), 1);
+  const cmdash::LinePercept& L = det.lines()[0];
+  for (int e = 0; e < 2; ++e) {
+    EXPECT_LT(image_dist_to_ground_line(cam, L.image[e], 500, -1000, 500, 1000), 0.5);
+    ASSERT_TRUE(L.has_robot);
+    EXPECT_NEAR(L.robot[e][0], 500, 6.0);
+  }
+  EXPECT_NEAR(L.width_px, L.expected_width_px, 1.5);
+  EXPECT_EQ(det.num_corners(), 0);
+  EXPECT_FALSE(det.circle().found);
+  EXPECT_FALSE(det.stats().overflow());
+}
+
+TEST(Lines, NoGreenBesideItNoLine) {
+  // The same stripe on a red floor: the green-side check refuses it.
+  const cmdash::Camera cam = ers7(220, 0.5, 0.15);
+  const auto m = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kRed; });
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(det.num_lines(), 0);
+}
+
+TEST(Lines, TooWideForTheCameraIsNotALine) {
+  // A 150 mm white band projects six times wider than a field line: not a line.
+  const cmdash::Camera cam = ers7(220, 0.5, 0.15);
+  const auto m = render(cam, [](double x, double) { return std::fabs(x - 500) < 75 ? kWhite : kGreen; });
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(det.num_lines(), 0);
+}
+
+TEST(Lines, LCornerAtTheJunctionWithItsBisector) {
+  // Arms from (600, 200) along -y and along -x: an L whose bisector points to (-1, -1)/sqrt 2.
+  const cmdash::Camera cam = ers7(230, 0.55, 0.2);
+  const auto m = render(cam, [](double x, double y) {
+    const bool w = seg_dist(x, y, 600, 200, 600, -1500) < 12.5 || seg_dist(x, y, 600, 200, -200, 200) < 12.5;
+    return x > 630 || y > 230 ? kGreen : (w ? kWhite : kGreen);
+  });
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  ASSERT_EQ(det.num_lines(), 2);
+  ASSERT_EQ(det.num_corners(), 1);
+  const cmdash::CornerPercept& K = det.corners()[0];
+  EXPECT_EQ(K.type, 'L');
+  double u, v;
+  const double P[3] = {600, 200, 0};
+  cam.project(P, &u, &v);
+  EXPECT_LT(std::hypot(K.image[0] - u, K.image[1] - v), 2.0);
+  ASSERT_TRUE(K.has_robot);
+  EXPECT_LT(std::hypot(K.robot[0] - 600, K.robot[1] - 200), 0.05 * std::hypot(600.0, 200.0));
+  EXPECT_NEAR(K.heading, std::atan2(-1.0, -1.0), 0.1);
+}
+
+TEST(Lines, TCornerHeadsAlongTheStem) {
+  // Bar along y at x = 700; stem from the bar towards the robot along -x at y = 0.
+  const cmdash::Camera cam = ers7(230, 0.45, 0.0);
+  const auto m = render(cam, [](double x, double y) {
+    const bool w = std::fabs(x - 700) < 12.5 || seg_dist(x, y, 700, 0, 250, 0) < 12.5;
+    return w ? kWhite : kGreen;
+  });
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  ASSERT_EQ(det.num_corners(), 1);
+  const cmdash::CornerPercept& K = det.corners()[0];
+  EXPECT_EQ(K.type, 'T');
+  EXPECT_LT(std::hypot(K.robot[0] - 700, K.robot[1]), 0.05 * 700);
+  EXPECT_NEAR(K.heading, kPi, 0.1);  // from the junction along the stem, away from the bar
+}
+
+std::uint8_t centre_circle(double x, double y, double cx, double cy, double heading) {
+  const double r = std::hypot(x - cx, y - cy);
+  const double ux = std::cos(heading), uy = std::sin(heading);
+  const double across = std::fabs((x - cx) * -uy + (y - cy) * ux);
+  return std::fabs(r - 180) < 12.5 || across < 12.5 ? kWhite : kGreen;
+}
+
+TEST(Lines, CentreCircleWithItsXCorners) {
+  const cmdash::Camera cam = ers7(240, 0.5, 0.1);
+  const double cx = 700, cy = 80, heading = 0.4;
+  const auto m = render(cam, [&](double x, double y) { return centre_circle(x, y, cx, cy, heading); });
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  const cmdash::CirclePercept& C = det.circle();
+  ASSERT_TRUE(C.found);
+  double u, v;
+  const double P[3] = {cx, cy, 0};
+  cam.project(P, &u, &v);
+  EXPECT_LT(std::hypot(C.image[0] - u, C.image[1] - v), 3.0);
+  EXPECT_LT(std::hypot(C.robot[0] - cx, C.robot[1] - cy), 30.0);
+  const double dh = std::remainder(C.heading - heading, kPi);
+  EXPECT_LT(std::fabs(dh), 0.1);
+  int xs = 0;
+  for (int k = 0; k < det.num_corners(); ++k) xs += det.corners()[k].type == 'X';
+  EXPECT_EQ(xs, 2);
+  // The ring is not reported as lines; the halfway line is.
+  for (int k = 0; k < det.num_lines(); ++k) {
+    const cmdash::LinePercept& L = det.lines()[k];
+    EXPECT_LT(image_dist_to_ground_line(cam, L.image[0], cx, cy, cx + std::cos(heading), cy + std::sin(heading)), 2.0);
+  }
+}
+
+TEST(Lines, ARingOfTheWrongSizeIsNotTheCentreCircle) {
+  // A 400 mm ring with a line through it: lines maybe, never a centre circle.
+  const cmdash::Camera cam = ers7(240, 0.5, 0.1);
+  const auto m = render(cam, [](double x, double y) {
+    const double r = std::hypot(x - 800, y);
+    return std::fabs(r - 400) < 12.5 || std::fabs(y) < 12.5 ? kWhite : kGreen;
+  });
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_FALSE(det.circle().found);
+}
+
+TEST(Lines, SpeckleIsNotLines) {
+  // White and green pixels at random: no line, no circle, whatever the pose.
+  std::mt19937 rng(7);
+  std::vector<std::uint8_t> m(static_cast<std::size_t>(kW) * kH);
+  for (auto& p : m) p = rng() % 3 == 0 ? kWhite : kGreen;
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  for (const double tilt : {0.3, 0.6, 1.0}) {
+    ASSERT_EQ(det.detect(view(m), kClasses, ers7(220, tilt)), cmdash::LineStatus::Ok);
+    EXPECT_EQ(det.num_lines(), 0);
+    EXPECT_FALSE(det.circle().found);
+  }
+}
+
+TEST(Lines, AboveTheHorizonIsIgnored) {
+  // A level camera sees the horizon at mid-height; white stripes above it are not ground.
+  const cmdash::Camera cam = ers7(220, 0.0);
+  std::vector<std::uint8_t> m(static_cast<std::size_t>(kW) * kH, kGreen);
+  for (int v = 20; v < 26; ++v)
+    for (int u = 10; u < 200; ++u) m[static_cast<std::size_t>(v) * kW + u] = kWhite;
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(det.num_lines(), 0);
+  EXPECT_EQ(det.stats().contours, 0);
+}
+
+TEST(Lines, RejectsBadInput) {
+  cmdash::LineDetector det;
+  std::vector<std::uint8_t> m(static_cast<std::size_t>(kW) * kH, kGreen);
+  const cmdash::Camera cam = ers7(220, 0.5);
+  EXPECT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::NotInitialised);
+  EXPECT_FALSE(det.init(0, 10));
+  ASSERT_TRUE(det.init(kW, kH));
+  EXPECT_EQ(det.detect(cmdash::make_view(m.data(), kW - 1, kH, 1), kClasses, cam), cmdash::LineStatus::BadImage);
+  EXPECT_EQ(det.detect(cmdash::make_view(m.data(), kW / 3, kH, 3), kClasses, cam), cmdash::LineStatus::BadImage);
+  EXPECT_EQ(det.detect(cmdash::ImageView{}, kClasses, cam), cmdash::LineStatus::BadImage);
+  EXPECT_EQ(det.detect(view(m), cmdash::LineClasses{300, kWhite, kNone}, cam), cmdash::LineStatus::BadClass);
+  // No white class: nothing to find, not an error.
+  EXPECT_EQ(det.detect(view(m), cmdash::LineClasses{kGreen, -1, kNone}, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(det.num_lines(), 0);
+}
+
+TEST(Lines, OverflowIsReportedNotACrash) {
+  const cmdash::Camera cam = ers7(240, 0.5, 0.1);
+  const auto m = render(cam, [](double x, double y) { return centre_circle(x, y, 700, 80, 0.4); });
+  for (const int which : {0, 1, 2, 3}) {
+    cmdash::LineParams p;
+    if (which == 0) p.max_points = 50;
+    if (which == 1) p.max_pieces = 3;
+    if (which == 2) p.max_pairs = 1;
+    if (which == 3) p.max_contours = 1;
+    cmdash::LineDetector det(p);
+    ASSERT_TRUE(det.init(kW, kH));
+    ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+    EXPECT_TRUE(det.stats().overflow()) << which;
+    EXPECT_LE(det.num_lines(), p.max_lines);
+    EXPECT_LE(det.stats().pairs, p.max_pairs);
+  }
+}
+
+TEST(Lines, BordersFromElsewhereGetTheSamePairing) {
+  // The two borders of the stripe of the first test, given as segments (white on their right).
+  const cmdash::Camera cam = ers7(220, 0.5, 0.15);
+  const auto m = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
+  double a[2], b[2], c[2], d[2];
+  const double P1[3] = {487.5, 120, 0}, P2[3] = {487.5, -120, 0}, P3[3] = {512.5, -120, 0}, P4[3] = {512.5, 120, 0};
+  cam.project(P1, &a[0], &a[1]);
+  cam.project(P2, &b[0], &b[1]);
+  cam.project(P3, &c[0], &c[1]);
+  cam.project(P4, &d[0], &d[1]);
+  // Each border oriented so that the other one (the white between them) lies on its right-hand side.
+  std::vector<cmdash::BorderSegment> borders;
+  auto add = [&](const double* p, const double* q, const double* r, const double* s) {
+    const double dx = q[0] - p[0], dy = q[1] - p[1];
+    const double ox = 0.5 * (r[0] + s[0] - p[0] - q[0]), oy = 0.5 * (r[1] + s[1] - p[1] - q[1]);
+    const bool keep = -dy * ox + dx * oy > 0;
+    const double* f = keep ? p : q;
+    const double* t = keep ? q : p;
+    borders.push_back(cmdash::BorderSegment{static_cast<float>(f[0]), static_cast<float>(f[1]),
+                                            static_cast<float>(t[0]), static_cast<float>(t[1])});
+  };
+  add(a, b, c, d);
+  add(c, d, a, b);
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect_from_borders(view(m), kClasses, cam, borders.data(), 2), cmdash::LineStatus::Ok);
+  ASSERT_EQ(det.num_lines(), 1);
+  EXPECT_LT(image_dist_to_ground_line(cam, det.lines()[0].image[0], 500, -1000, 500, 1000), 0.5);
+}
+
+TEST(Lines, ProjectedWidthMatchesTheGeometry) {
+  // A line across the view straight ahead: its width is f * w * h / d^2 (small-angle), d the distance.
+  const cmdash::Camera cam = ers7(200, 0.0, 0.0, 0.0, 0.0);
+  const double d = 1000;
+  double u, v;
+  const double P[3] = {d, 0, 0};
+  cam.project(P, &u, &v);
+  double w;
+  ASSERT_TRUE(cmdash::projected_line_width(cam, u, v, 1, 0, 25, &w));
+  EXPECT_NEAR(w, cam.fy * 25 * 200 / (d * d), 0.05);
+}
+
+}  // namespace
