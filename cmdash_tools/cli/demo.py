@@ -144,6 +144,24 @@ def step_colortable(out: Path, rep: Report) -> dict:
             "accuracy_uncorrected": f["table_uncorrected"]["accuracy"]}
 
 
+def step_vision(out: Path, rep: Report) -> dict:
+    """Detect lines, corners, circle, robots and ball on held-out frames and score them against the truth."""
+    s = _cmd(["eval", "vision", "--tables", out / "tables", SAMPLES / "field_heldout", "-o", out / "vision",
+              "--baseline", "lsd", "--baseline", "contours", "--samples", "4"])
+    rep.heading("Vision: lines, corners, centre circle, robots, ball (held-out frames)")
+    rows = [[name, t["value"], ("<= " if t["kind"] == "max" else ">= ") + f"{t['target']:g}", "met" if t["met"] else "NOT MET"]
+            for name, t in s.get("targets", {}).items()]
+    rep.table(["figure", "value", "target", ""], rows,
+              f"The core's detectors on {s['frames']} held-out sample frames (a small set: figures are noisy)")
+    for p in sorted((out / "vision").glob("overlay_*.png"))[:4]:
+        rep.image(_png(p), f"vision_{p.name}", "Detections against truth")
+    _link(rep, "vision/index.html", "the full vision report, with the baselines")
+    lines, robots = s["lines"], s["robots"]["within"]
+    return {"headline": f"lines P {lines['precision']:.2f} R {lines['recall']:.2f}; robots within 1.2 m "
+                        f"P {robots['precision']:.2f} R {robots['recall']:.2f}; ball {s['ball']['target']['found_rate']:.2f}",
+            "targets": {k: t["value"] for k, t in s.get("targets", {}).items()}}
+
+
 def step_odometry(out: Path, rep: Report) -> dict:
     """Simulate a warm-up of a robot with hidden errors, fit it, and drive the square test."""
     _cmd(["synth", "warmup", out / "warmup.json", "--seed", "1"])
@@ -191,5 +209,6 @@ def _png(path: Path):
 
 
 STEPS = [("tables", step_tables), ("color calibration", step_color), ("correction", step_correct),
-         ("colour table", step_colortable), ("odometry", step_odometry),
+         ("colour table", step_colortable), ("vision", step_vision),
+         ("odometry", step_odometry),
          ("overhead", step_overhead)]
