@@ -1,0 +1,439 @@
+// Robot and ball detection on class maps cast from a tiny scene: a carpet with lines on black,
+// upright boxes for robots, an orange sphere for the ball. Geometry, not pixels drawn by hand, so
+// the truth boxes and ground points follow from the camera pose.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "cmdash/robots.h"
+#include "cmdash/segmentation.h"
+
+namespace {
+
+using cmdash::Camera;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kW = 208, kH = 160;
+constexpr std::uint8_t NONE = 0, GREEN = 1, WHITE = 2, ORANGE = 3, YELLOW = 4, SKY = 5, PINK = 6, RED = 7, BLUE = 8,
+                       BLACK = 9;
+
+// T_robot_camera as cmdash_tools.model.camera.camera_pose builds it.
+Camera make_camera(double height, double tilt, double pan = 0, double roll = 0) {
+  auto mul = [](const double a[3][3], const double b[3][3], double c[3][3]) {
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        c[i][j] = 0;
+        for (int k = 0; k < 3; ++k) c[i][j] += a[i][k] * b[k][j];
+      }
+  };
+  const double rz[3][3] = {{std::cos(pan), -std::sin(pan), 0}, {std::sin(pan), std::cos(pan), 0}, {0, 0, 1}};
+  const double ry[3][3] = {{std::cos(tilt), 0, std::sin(tilt)}, {0, 1, 0}, {-std::sin(tilt), 0, std::cos(tilt)}};
+  const double lv[3][3] = {{0, 0, 1}, {-1, 0, 0}, {0, -1, 0}};
+  const double rr[3][3] = {{std::cos(roll), -std::sin(roll), 0}, {std::sin(roll), std::cos(roll), 0}, {0, 0, 1}};
+  double a[3][3], b[3][3], r[3][3];
+  mul(rz, ry, a);
+  mul(a, lv, b);
+  mul(b, rr, r);
+  Camera c;
+  c.width = kW;
+  c.height = kH;
+  c.fx = 104 / std::tan(28.45 * kPi / 180);
+  c.fy = 80 / std::tan(22.6 * kPi / 180);
+  c.cx = 103.5;
+  c.cy = 79.5;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) c.T[i][j] = r[i][j];
+  c.T[0][3] = 0;
+  c.T[1][3] = 0;
+  c.T[2][3] = height;
+  return c;
+}
+
+struct Box {  // an upright robot: ground centre (x, y), size (mm), uniform class
+  double x, y, lx, ly, h;
+  std::uint8_t uniform;
+  int kind = 0;  // 0 a robot, 1 a beacon (white base, pink band), 2 a goal wall (yellow)
+};
+
+struct Scene {
+  std::vector<Box> robots;
+  double carpet_x = 2900;      // carpet extends to |x| <= carpet_x, |y| <= carpet_y (robot frame)
+  double carpet_y = 2000;
+  std::vector<double> line_x;  // lines across the view at these x (25 mm wide)
+  std::vector<double> line_y;  // lines along the view at these y
+  bool ball = false;
+  double bx = 0, by = 0;
+};
+
+// The class seen by the ray through pixel (u, v), and which robot (or -1).
+std::uint8_t cast(const Camera& c, const Scene& s, double u, double v, int* hit_robot) {
+  const double rc[3] = {(u - c.cx) / c.fx, (v - c.cy) / c.fy, 1.0};
+  double d[3];
+  for (int i = 0; i < 3; ++i) d[i] = c.T[i][0] * rc[0] + c.T[i][1] * rc[1] + c.T[i][2] * rc[2];
+  const double o[3] = {c.T[0][3], c.T[1][3], c.T[2][3]};
+  double best = 1e30;
+  std::uint8_t cls = BLACK;
+  *hit_robot = -1;
+  for (std::size_t k = 0; k < s.robots.size(); ++k) {
+    const Box& b = s.robots[k];
+    const double lo[3] = {b.x - b.lx / 2, b.y - b.ly / 2, 0}, hi[3] = {b.x + b.lx / 2, b.y + b.ly / 2, b.h};
+    double t0 = 0, t1 = 1e30;
+    bool ok = true;
+    for (int a = 0; a < 3 && ok; ++a) {
+      if (std::fabs(d[a]) < 1e-12) {
+        ok = o[a] >= lo[a] && o[a] <= hi[a];
+        continue;
+      }
+      double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+      ok = t0 <= t1;
+    }
+    if (ok && t0 < best) {
+      best = t0;
+      const double z = o[2] + t0 * d[2];
+      // A uniform band across the middle of the body, white above and dark legs below.
+      if (b.kind == 1) cls = z > 0.5 * b.h ? PINK : WHITE;
+      else if (b.kind == 2) cls = YELLOW;
+      else cls = z > 0.75 * b.h ? WHITE : z > 0.4 * b.h ? b.uniform : z > 0.15 * b.h ? WHITE : BLACK;
+      *hit_robot = static_cast<int>(k);
+    }
+  }
+  if (s.ball) {
+    const double cz = 42.5, r = 42.5;
+    const double oc[3] = {o[0] - s.bx, o[1] - s.by, o[2] - cz};
+    const double a = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    const double bq = 2 * (oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2]);
+    const double cq = oc[0] * oc[0] + oc[1] * oc[1] + oc[2] * oc[2] - r * r;
+    const double disc = bq * bq - 4 * a * cq;
+    if (disc >= 0) {
+      const double t = (-bq - std::sqrt(disc)) / (2 * a);
+      if (t > 0 && t < best) {
+        best = t;
+        cls = ORANGE;
+        *hit_robot = -1;
+      }
+    }
+  }
+  if (d[2] < 0) {
+    const double t = -o[2] / d[2];
+    if (t < best) {
+      const double x = o[0] + t * d[0], y = o[1] + t * d[1];
+      *hit_robot = -1;
+      if (std::fabs(x) <= s.carpet_x && std::fabs(y) <= s.carpet_y) {
+        cls = GREEN;
+        for (double lx : s.line_x)
+          if (std::fabs(x - lx) <= 12.5) cls = WHITE;
+        for (double ly : s.line_y)
+          if (std::fabs(y - ly) <= 12.5 && x > 200) cls = WHITE;
+      } else {
+        cls = BLACK;
+      }
+    }
+  }
+  return cls;
+}
+
+struct Truth {
+  int bbox[4];
+};
+
+std::vector<std::uint8_t> render(const Camera& c, const Scene& s, std::vector<Truth>* truth) {
+  std::vector<std::uint8_t> m(kW * kH);
+  std::vector<Truth> t(s.robots.size(), Truth{{kW, kH, -1, -1}});
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      int hit;
+      m[v * kW + u] = cast(c, s, u, v, &hit);
+      if (hit >= 0) {
+        int* b = t[static_cast<std::size_t>(hit)].bbox;
+        b[0] = std::min(b[0], u);
+        b[1] = std::min(b[1], v);
+        b[2] = std::max(b[2], u);
+        b[3] = std::max(b[3], v);
+      }
+    }
+  if (truth) *truth = t;
+  return m;
+}
+
+double iou(const int a[4], const int b[4]) {
+  const int iw = std::min(a[2], b[2]) - std::max(a[0], b[0]) + 1;
+  const int ih = std::min(a[3], b[3]) - std::max(a[1], b[1]) + 1;
+  if (iw <= 0 || ih <= 0) return 0;
+  const double inter = static_cast<double>(iw) * ih;
+  const double aa = static_cast<double>(a[2] - a[0] + 1) * (a[3] - a[1] + 1);
+  const double bb = static_cast<double>(b[2] - b[0] + 1) * (b[3] - b[1] + 1);
+  return inter / (aa + bb - inter);
+}
+
+cmdash::ImageView view(const std::vector<std::uint8_t>& m) { return cmdash::make_view(m.data(), kW, kH, 1); }
+
+const cmdash::RobotPercept* best_match(const cmdash::RobotDetector& det, const int bbox[4], double* best_iou) {
+  const cmdash::RobotPercept* best = nullptr;
+  *best_iou = 0;
+  for (int k = 0; k < det.num_robots(); ++k) {
+    const double q = iou(det.robots()[k].bbox, bbox);
+    if (q > *best_iou) {
+      *best_iou = q;
+      best = &det.robots()[k];
+    }
+  }
+  return best;
+}
+
+TEST(Robots, FindsARedRobotAheadWithItsDistance) {
+  const Camera cam = make_camera(250, 0.25);
+  Scene s;
+  s.robots.push_back({900, 100, 300, 180, 270, RED});
+  s.line_x = {500, 1600};
+  std::vector<Truth> truth;
+  const auto m = render(cam, s, &truth);
+  cmdash::RobotDetector det(kW, kH);
+  ASSERT_EQ(det.detect(view(m), cam), cmdash::RobotStatus::Ok);
+  ASSERT_EQ(det.num_robots(), 1);
+  double q;
+  const auto* p = best_match(det, truth[0].bbox, &q);
+  ASSERT_NE(p, nullptr);
+  EXPECT_GE(q, 0.7);
+  EXPECT_EQ(p->team, 0);
+  // The nearest face of the box is at x = 750; its bottom centre sees the ground there.
+  EXPECT_NEAR(p->ground[0], 750, 0.08 * 750);
+}
+
+TEST(Robots, DarkUniformIsBlueAndLinesAreNotRobots) {
+  const Camera cam = make_camera(250, 0.3);
+  Scene s;
+  s.robots.push_back({1100, -200, 180, 300, 270, BLACK});
+  s.line_x = {400, 700, 1800};
+  std::vector<Truth> truth;
+  const auto m = render(cam, s, &truth);
+  cmdash::RobotDetector det(kW, kH);
+  ASSERT_EQ(det.detect(view(m), cam), cmdash::RobotStatus::Ok);
+  ASSERT_EQ(det.num_robots(), 1);
+  double q;
+  const auto* p = best_match(det, truth[0].bbox, &q);
+  ASSERT_NE(p, nullptr);
+  EXPECT_GE(q, 0.6);
+  EXPECT_EQ(p->team, 1);
+
+  Scene empty;
+  empty.line_x = {300, 450, 700, 1200};
+  const auto m2 = render(cam, empty, nullptr);
+  ASSERT_EQ(det.detect(view(m2), cam), cmdash::RobotStatus::Ok);
+  EXPECT_EQ(det.num_robots(), 0);
+}
+
+TEST(Robots, TwoRobotsAtDifferentDistances) {
+  const Camera cam = make_camera(260, 0.28, 0.05);
+  Scene s;
+  s.robots.push_back({700, 250, 300, 180, 270, RED});
+  s.robots.push_back({1500, -300, 180, 300, 270, BLUE});
+  std::vector<Truth> truth;
+  const auto m = render(cam, s, &truth);
+  cmdash::RobotDetector det(kW, kH);
+  ASSERT_EQ(det.detect(view(m), cam), cmdash::RobotStatus::Ok);
+  ASSERT_EQ(det.num_robots(), 2);
+  double q0, q1;
+  const auto* p0 = best_match(det, truth[0].bbox, &q0);
+  const auto* p1 = best_match(det, truth[1].bbox, &q1);
+  ASSERT_TRUE(p0 && p1);
+  EXPECT_GE(q0, 0.6);
+  EXPECT_GE(q1, 0.6);
+  EXPECT_EQ(p0->team, 0);
+  EXPECT_EQ(p1->team, 1);
+  EXPECT_LT(p0->distance, p1->distance);
+  EXPECT_EQ(det.robots()[0].distance, p0->distance);  // nearest first
+}
+
+TEST(Robots, RolledCameraStillFindsTheRobot) {
+  for (double roll_deg : {-15.0, 15.0}) {
+    const Camera cam = make_camera(250, 0.25, 0, roll_deg * kPi / 180);
+    Scene s;
+    s.robots.push_back({1000, 0, 300, 180, 270, RED});
+    s.line_x = {600};
+    std::vector<Truth> truth;
+    const auto m = render(cam, s, &truth);
+    cmdash::RobotDetector det(kW, kH);
+    ASSERT_EQ(det.detect(view(m), cam), cmdash::RobotStatus::Ok);
+    double q;
+    const auto* p = best_match(det, truth[0].bbox, &q);
+    ASSERT_NE(p, nullptr) << roll_deg;
+    EXPECT_GE(q, 0.6) << roll_deg;
+    EXPECT_EQ(p->team, 0);
+    EXPECT_EQ(det.num_robots(), 1) << roll_deg;
+  }
+}
+
+TEST(Robots, BadInputsAndNoGround) {
+  const Camera cam = make_camera(250, 0.25);
+  std::vector<std::uint8_t> small(100 * 80, GREEN);
+  cmdash::RobotDetector det(kW, kH);
+  EXPECT_EQ(det.detect(cmdash::make_view(small.data(), 100, 80, 1), cam), cmdash::RobotStatus::BadMap);
+  EXPECT_EQ(det.detect(cmdash::ImageView{}, cam), cmdash::RobotStatus::BadMap);
+  std::vector<std::uint8_t> m(kW * kH, BLACK);
+  const Camera up = make_camera(250, -0.9);  // looking up: no ground in view
+  EXPECT_EQ(det.detect(view(m), up), cmdash::RobotStatus::NoGround);
+  EXPECT_EQ(det.num_robots(), 0);
+  // All black below the horizon: no field, so nothing to stand on.
+  EXPECT_EQ(det.detect(view(m), cam), cmdash::RobotStatus::Ok);
+  EXPECT_EQ(det.num_robots(), 0);
+}
+
+TEST(Robots, CapacityIsReportedNotOverrun) {
+  const Camera cam = make_camera(250, 0.3);
+  Scene s;
+  for (int k = 0; k < 4; ++k) s.robots.push_back({800.0 + 150 * k, -500.0 + 330 * k, 180, 180, 270, RED});
+  const auto m = render(cam, s, nullptr);
+  cmdash::RobotParams p;
+  p.max_robots = 1;
+  cmdash::RobotDetector det(kW, kH, p);
+  ASSERT_EQ(det.detect(view(m), cam), cmdash::RobotStatus::Ok);
+  EXPECT_EQ(det.num_robots(), 1);
+  EXPECT_GE(det.dropped(), 1);
+}
+
+TEST(Robots, BeaconsAndLinesAlongTheViewAreNotRobots) {
+  const Camera cam = make_camera(250, 0.2, 0.1);
+  Scene s;
+  s.carpet_x = 2000;
+  s.robots.push_back({1950, -300, 100, 100, 400, WHITE, 1});  // a beacon at the carpet's edge
+  s.line_y = {-60, 250};                                      // lines running away from the camera
+  s.line_x = {900};
+  std::vector<Truth> truth;
+  const auto m = render(cam, s, &truth);
+  ASSERT_GT(truth[0].bbox[3] - truth[0].bbox[1], 20);  // the beacon is in view, tall
+  ASSERT_GT(std::count(m.begin(), m.end(), PINK), 30);
+  cmdash::RobotDetector det(kW, kH);
+  ASSERT_EQ(det.detect(view(m), cam), cmdash::RobotStatus::Ok);
+  EXPECT_EQ(det.num_robots(), 0);
+}
+
+TEST(Robots, RobotInFrontOfAGoal) {
+  const Camera cam = make_camera(250, 0.15);
+  Scene s;
+  s.carpet_x = 2700;
+  s.robots.push_back({2650, 0, 300, 800, 300, WHITE, 2});  // the goal's back wall
+  s.robots.push_back({1300, 100, 180, 300, 270, RED});
+  std::vector<Truth> truth;
+  const auto m = render(cam, s, &truth);
+  ASSERT_GT(std::count(m.begin(), m.end(), YELLOW), 200);
+  cmdash::RobotDetector det(kW, kH);
+  ASSERT_EQ(det.detect(view(m), cam), cmdash::RobotStatus::Ok);
+  double q;
+  const auto* p = best_match(det, truth[1].bbox, &q);
+  ASSERT_NE(p, nullptr);
+  EXPECT_GE(q, 0.6);
+  EXPECT_EQ(p->team, 0);
+  EXPECT_EQ(det.num_robots(), 1);
+}
+
+// Random class maps and poses (any roll): outputs stay inside the image and the capacities.
+TEST(Robots, RandomMapsAndPosesStayInBounds) {
+  unsigned seed = 7;
+  auto rnd = [&seed]() {
+    seed = seed * 1664525u + 1013904223u;
+    return (seed >> 8) / 16777216.0;
+  };
+  cmdash::RobotParams p;
+  p.max_robots = 3;
+  cmdash::RobotDetector det(kW, kH, p);
+  std::vector<std::uint8_t> m(kW * kH);
+  for (int trial = 0; trial < 150; ++trial) {
+    const Camera cam = make_camera(120 + 200 * rnd(), -0.2 + 1.2 * rnd(), rnd() - 0.5, (rnd() - 0.5) * 1.6);
+    for (auto& c : m) c = GREEN;
+    const int blobs = static_cast<int>(rnd() * 12);
+    for (int b = 0; b < blobs; ++b) {
+      const int u0 = static_cast<int>(rnd() * kW), v0 = static_cast<int>(rnd() * kH);
+      const int w = 1 + static_cast<int>(rnd() * 60), h = 1 + static_cast<int>(rnd() * 80);
+      const std::uint8_t c = static_cast<std::uint8_t>(rnd() * 12);  // includes classes the map has no name for
+      for (int v = v0; v < std::min(kH, v0 + h); ++v)
+        for (int u = u0; u < std::min(kW, u0 + w); ++u) m[v * kW + u] = c;
+    }
+    for (int k = 0; k < 300; ++k) m[static_cast<int>(rnd() * (kW * kH - 1))] = static_cast<std::uint8_t>(rnd() * 10);
+    const auto st = det.detect(view(m), cam);
+    ASSERT_TRUE(st == cmdash::RobotStatus::Ok || st == cmdash::RobotStatus::NoGround);
+    ASSERT_LE(det.num_robots(), 3);
+    for (int k = 0; k < det.num_robots(); ++k) {
+      const auto& r = det.robots()[k];
+      ASSERT_TRUE(r.bbox[0] >= 0 && r.bbox[0] <= r.bbox[2] && r.bbox[2] < kW);
+      ASSERT_TRUE(r.bbox[1] >= 0 && r.bbox[1] <= r.bbox[3] && r.bbox[3] < kH);
+      ASSERT_TRUE(std::isfinite(r.distance));
+    }
+  }
+}
+
+TEST(Robots, TeamNeedsConvincingRed) {
+  std::vector<std::uint8_t> m(kW * kH, BLACK);
+  const int box[4] = {50, 40, 89, 99};
+  cmdash::RobotParams p;
+  cmdash::RobotClasses c;
+  const double f = 192;
+  // 2 red pixels are noise at any range; a 10 x 10 patch at 1 m is a uniform.
+  m[50 * kW + 60] = m[51 * kW + 60] = RED;
+  EXPECT_EQ(cmdash::robot_team(view(m), box, 1000, f, f, p, c), 1);
+  for (int v = 60; v < 70; ++v)
+    for (int u = 60; u < 70; ++u) m[v * kW + u] = RED;
+  int red = 0, blue = 0;
+  EXPECT_EQ(cmdash::robot_team(view(m), box, 1000, f, f, p, c, &red, &blue), 0);
+  EXPECT_EQ(red, 102);
+  EXPECT_EQ(blue, 0);
+  // The same patch is too little for a robot at 300 mm, whose uniform would fill far more pixels.
+  EXPECT_EQ(cmdash::robot_team(view(m), box, 300, f, f, p, c), 1);
+}
+
+TEST(Ball, FindsTheOrangeSphereWithCentreAndGround) {
+  const Camera cam = make_camera(250, 0.35);
+  Scene s;
+  s.ball = true;
+  s.bx = 700;
+  s.by = -120;
+  s.line_x = {500};
+  const auto m = render(cam, s, nullptr);
+  cmdash::SegmenterParams sp;
+  sp.width = kW;
+  sp.height = kH;
+  cmdash::Segmenter seg(sp);
+  ASSERT_EQ(seg.process_class_map(view(m)), cmdash::SegStatus::Ok);
+  cmdash::BallPercept b;
+  cmdash::detect_ball(seg.regions(), seg.class_head(ORANGE), kW, kH, cam, cmdash::BallParams(), &b);
+  ASSERT_TRUE(b.found);
+  const double c3[3] = {700, -120, 42.5};
+  double u, v;
+  ASSERT_TRUE(cam.project(c3, &u, &v));
+  EXPECT_NEAR(b.u, u, 1.0);
+  EXPECT_NEAR(b.v, v, 1.0);
+  EXPECT_NEAR(b.ground[0], 700, 35);
+  EXPECT_NEAR(b.ground[1], -120, 35);
+  // Radius: the sphere's angular radius in pixels.
+  const double range = std::sqrt(700.0 * 700 + 120 * 120 + (250 - 42.5) * (250 - 42.5));
+  EXPECT_NEAR(b.radius_px, 42.5 * cam.fx / range, 1.0);
+}
+
+TEST(Ball, RejectsImplausibleOrange) {
+  const Camera cam = make_camera(250, 0.35);
+  std::vector<std::uint8_t> m(kW * kH, GREEN);
+  // A long thin orange bar is not a ball; a disc far too big for its ground distance is not either.
+  for (int u = 20; u < 120; ++u)
+    for (int v = 100; v < 104; ++v) m[v * kW + u] = ORANGE;
+  cmdash::SegmenterParams sp;
+  cmdash::Segmenter seg(sp);
+  ASSERT_EQ(seg.process_class_map(view(m)), cmdash::SegStatus::Ok);
+  cmdash::BallPercept b;
+  cmdash::detect_ball(seg.regions(), seg.class_head(ORANGE), kW, kH, cam, cmdash::BallParams(), &b);
+  EXPECT_FALSE(b.found);
+  std::vector<std::uint8_t> m2(kW * kH, GREEN);
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u)
+      if ((u - 100) * (u - 100) + (v - 40) * (v - 40) < 30 * 30) m2[v * kW + u] = ORANGE;
+  ASSERT_EQ(seg.process_class_map(view(m2)), cmdash::SegStatus::Ok);
+  cmdash::detect_ball(seg.regions(), seg.class_head(ORANGE), kW, kH, cam, cmdash::BallParams(), &b);
+  EXPECT_FALSE(b.found);
+  cmdash::detect_ball(nullptr, -1, kW, kH, cam, cmdash::BallParams(), &b);
+  EXPECT_FALSE(b.found);
+}
+
+}  // namespace
