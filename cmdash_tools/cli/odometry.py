@@ -34,7 +34,8 @@ def synth_warmup_cmd(out, seed, force, as_json):
 @click.option("--truth", "truth", type=click.Path(dir_okay=False),
               help="A simulated warm-up's hidden truth (OUT.truth.json): adds the fit's errors and the square test.")
 @click.option("--strict", is_flag=True, help="A partial fit (something missing) is an error.")
-@click.option("--tick", "tick", type=float, default=None, help="Period of the onboard pipeline (s; default 1/30).")
+@click.option("--tick", "tick", type=click.FloatRange(1e-4, 1.0), default=None,
+              help="Period of the onboard pipeline (s; default 1/30).")
 @force_option
 @json_option
 @run_command

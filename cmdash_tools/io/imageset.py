@@ -50,11 +50,21 @@ class FrameRecord:
         return d
 
 
+def imread_quiet(path: Path, flags: int = cv2.IMREAD_UNCHANGED):
+    """cv2.imread without OpenCV's own log line on a broken file (the caller's DataError is the one line)."""
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    try:
+        return cv2.imread(str(path), flags)
+    finally:
+        cv2.utils.logging.setLogLevel(level)
+
+
 def read_png(path: Path, channels: int) -> np.ndarray:
     """An 8-bit PNG as H x W x 3 (R, G, B order, i.e. Y, U, V) or H x W; DataError on anything else."""
     if not path.is_file():
         raise DataError(path, "missing image file")
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    img = imread_quiet(path)
     if img is None:
         raise DataError(path, "not a readable image")
     if img.dtype != np.uint8:

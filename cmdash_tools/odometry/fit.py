@@ -379,6 +379,15 @@ def analyse_travel(run: Run) -> TravelRun:
     if run.kind == "translate" and not np.all(np.isfinite(travel[:2])):
         out.problem = f"turned {dth:.2f} rad during a translation; cannot measure its travel"
         return out
+    # A run that went the other way than its target says is a mislabelled or mis-tracked run, not a
+    # scale: a least-squares fit through it would give a factor the core refuses (or a silly one).
+    k = 2 if run.kind == "rotate" else int(np.argmax(np.abs(target[:2])))
+    if travel[k] * target[k] < 0:
+        what = "turned" if k == 2 else "moved"
+        unit = "rad" if k == 2 else "mm"
+        out.problem = (f"the robot {what} the wrong way ({travel[k]:.3g} {unit} along {'xy'[k] if k < 2 else 'theta'}"
+                       f", target {target[k]:.3g} {unit})")
+        return out
     if p0.moving:
         notes.append("the robot was already moving when the record began; travel is measured from the first samples")
     if p1.moving:

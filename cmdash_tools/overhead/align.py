@@ -394,6 +394,9 @@ def _sample(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
     return out.ravel()[:n].reshape(sh)
 
 
+MIN_FOUND_FRACTION = 0.7   # of the visible model samples that must find their line in an accepted auto fit
+
+
 class _LineFitter:
     """Model-based fit: search along each projected line sample's normal for the white line centre,
     then fit the homography to those hits by robust least squares in field millimetres."""
@@ -455,6 +458,16 @@ class _LineFitter:
         found = uv + off[:, None] * nr
         und = self.lens.raw_to_undistorted(found[good], self.K_u)
         return und, good
+
+    def found_fraction(self, H, good) -> float:
+        """The share of the model samples in view under H whose line the last search found."""
+        if good is None or len(good) != len(self.P):
+            return 0.0
+        uv = self.project(H, self.P)
+        W, Hh = self.lens.size
+        m = 4.0
+        inside = (uv[:, 0] > m) & (uv[:, 0] < W - 1 - m) & (uv[:, 1] > m) & (uv[:, 1] < Hh - 1 - m)
+        return float((good & inside).sum() / max(int(inside.sum()), 1))
 
     def fit(self, H0, und, good, f_scale_mm: float):
         from scipy.optimize import least_squares
@@ -559,7 +572,7 @@ def align_auto(intr: Intrinsics, raw_bgr: np.ndarray, fld: Field | None = None, 
         Hk = cands[k]
         fitter.prepare(Hk)
         Hk, res, good = _refine(fitter, Hk)
-        best.append((Hk, res, good))
+        best.append((Hk, res, good, fitter.found_fraction(Hk, good)))
     if len(best) == 2:
         und = lens.undistort_image(raw_bgr, K_f)
         ev = [_goal_evidence(und, b[0], fld, K_f, pose_from_homography(b[0], K_f)[:3, 3]) for b in best]
@@ -567,11 +580,18 @@ def align_auto(intr: Intrinsics, raw_bgr: np.ndarray, fld: Field | None = None, 
         if max(abs(e) for e in ev) < 0.02:
             raise DataError(source, "cannot tell the two halves of the field apart: no goal colours seen "
                                     "(give --points)")
-        H, res, good = best[pick]
+        H, res, good, found = best[pick]
     else:
-        H, res, good = best[0]
+        H, res, good, found = best[0]
     if good.sum() < 20:
         raise DataError(source, f"only {int(good.sum())} line points found: this does not look like the field")
+    # The residuals only count the samples that found a line, so a model that sits on a few real
+    # lines and misses the rest (a wrong first guess: the carpet cut off by the image edge) would
+    # look perfect. A right fit finds nearly every visible sample (robots and beacons hide a few).
+    if found < MIN_FOUND_FRACTION:
+        raise DataError(source, f"the fitted field model finds only {found:.0%} of the field lines it should see "
+                                "(the carpet's outline gave a wrong first guess: is the whole field in view?); "
+                                "give --points")
     # the final field view from the fitted homography
     K_final, H = field_view(H, K_f, lens.size, fld)
     T = pose_from_homography(H, K_final, source)

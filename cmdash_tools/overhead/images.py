@@ -21,6 +21,7 @@ import numpy as np
 
 from ..errors import DataError
 from ..io.atomic import read_json
+from ..io.imageset import imread_quiet
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 FRAMES_FORMAT = "cmdash-overhead-frames/1"
@@ -40,7 +41,7 @@ def list_images(folder: str | Path) -> list[Path]:
 def read_bgr(path: str | Path) -> np.ndarray:
     """One colour image, H x W x 3 uint8 (B, G, R); grey images are expanded to three channels."""
     path = Path(path)
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    img = imread_quiet(path)
     if img is None:
         raise DataError(path, "not a readable image")
     if img.dtype != np.uint8:
