@@ -175,3 +175,49 @@ def test_class_names_and_overflow_reported(cam):
     m = render(cam, lambda x, y: np.where(np.abs(np.hypot(x - 700, y) - 180) < 12.5, WHITE, GREEN))
     d = detect_lines(m, cam, CANONICAL_CLASSES, params={"max_points": 40}, stats=True)
     assert d["line_stats"]["overflow"] and "points" in d["line_stats"]["overflowed"]
+
+
+def render_y(cam, lines, rng, contrast=90.0, carpet=80.0, noise=2.0, sub=5):
+    """A Y plane: carpet plus `contrast` times each pixel's covered fraction of 25 mm ground strips
+    (segments a-b), plus Gaussian noise; above the horizon dark."""
+    H, W = cam.height, cam.width
+    off = (np.arange(sub) + 0.5) / sub - 0.5
+    v, u = np.mgrid[0:H, 0:W].astype(float)
+    cover = np.zeros((H, W))
+    for da in off:
+        for db in off:
+            uv = np.column_stack([(u + da).ravel(), (v + db).ravel()])
+            g, hit = cam.ground_points(uv)
+            on = np.zeros(len(uv), bool)
+            for a, b in lines:
+                on |= hit & (seg_dist(g[:, 0], g[:, 1], a, b) < 12.5)
+            cover += on.reshape(H, W)
+    y = carpet + contrast * cover / sub**2 + rng.normal(0, noise, (H, W))
+    return np.clip(y, 0, 255).astype(np.uint8)
+
+
+def test_a_line_too_thin_for_the_class_map_is_found_on_y(cam):
+    # A near line the class map shows, and a far one projected under a pixel wide that it does not
+    # (the colour table calls its mixed pixels green): with the frame's Y the far one is found too, where
+    # it projects, and pure carpet noise gives nothing.
+    near, far = ((550.0, -1500.0), (550.0, 1500.0)), ((1400.0, -1500.0), (1400.0, 1500.0))
+    c = core_camera(cam)
+    p, _ = cam.project(np.array([[1400.0, 0.0, 0.0], [1400.0, 100.0, 0.0]]))
+    t = (p[1] - p[0]) / np.hypot(*(p[1] - p[0]))
+    w = _core.projected_line_width(c, float(p[0, 0]), float(p[0, 1]), float(t[0]), float(t[1]), 25.0)
+    assert 0.5 < w < 1.0  # the premise: a sub-pixel line
+    m = render(cam, lambda x, y: np.where(seg_dist(x, y, *near) < 12.5, WHITE, GREEN))
+    m = np.where(m == WHITE, WHITE, np.where(m == 0, 0, GREEN)).astype(np.uint8)
+    rng = np.random.default_rng(5)
+    yuv = np.zeros((cam.height, cam.width, 3), np.uint8)
+    yuv[..., 0] = render_y(cam, [near, far], rng)
+    alone = detect_lines(m, cam, CANONICAL_CLASSES)["lines"]
+    assert len(alone) == 1 and line_px_error(cam, alone[0], *near).max() < 0.5
+    both = detect_lines(m, cam, CANONICAL_CLASSES, frame=yuv, stats=True)
+    assert both["line_stats"]["thin_candidates"] >= 1
+    errs = sorted(line_px_error(cam, ln, *far).max() for ln in both["lines"])
+    assert len(both["lines"]) == 2 and errs[0] < 0.7
+    yuv[..., 0] = render_y(cam, [near], rng, noise=6.0)
+    assert len(detect_lines(m, cam, CANONICAL_CLASSES, frame=yuv)["lines"]) == 1
+    with pytest.raises(ValueError):
+        detect_lines(m, cam, CANONICAL_CLASSES, frame=yuv[:80])

@@ -4,8 +4,8 @@ Frames: rendered once with the synthetic field renderer (a fixed seed, one ray p
 and noise, no chromatic distortion), so they show what the robot sees: lines, corners, the centre
 circle, robots, the ball. Class maps: the frames segmented by the core with a colour table trained on
 them in the setup (the robot's input), and, as a second case, the renderer's labels.
-Ours: the core's whole line stage (contours, pieces, pairing, corners, centre circle) on each class
-map. Baseline: OpenCV's line segment detector on the frame's Y channel, followed by the core's own
+Ours: the core's whole line stage (contours, pieces, pairing, thin lines from the Y channel, corners,
+centre circle) on each class map and its frame's Y channel. Baseline: OpenCV's line segment detector on the frame's Y channel, followed by the core's own
 green-side checks, pairing and corners on the same class map (detect/baseline_lsd.py), i.e. the same
 work with LSD instead of the contours. Single-threaded; target 5,000 frames/s.
 """
@@ -66,11 +66,11 @@ def cases() -> list[Case]:
     for name, frames, target in (("segmented", segmented, TARGET_FPS), ("label maps", labelled, None)):
         prepared = [(m, core_camera(cam)) for _, m, cam in frames]
         ys = [np.ascontiguousarray(yuv[:, :, 0]) for yuv, _, _ in frames]
-        found = sum(det.detect(m, green, white, c, unknown) for m, c in prepared)
+        found = sum(det.detect(m, green, white, c, unknown, None, y) for (m, c), y in zip(prepared, ys))
 
-        def ours(prepared=prepared):
-            for m, c in prepared:
-                det.detect(m, green, white, c, unknown)
+        def ours(prepared=prepared, ys=ys):
+            for (m, c), y in zip(prepared, ys):
+                det.detect(m, green, white, c, unknown, None, y)
             return len(prepared)
 
         def lsd(prepared=prepared, ys=ys):

@@ -73,7 +73,8 @@ class FrameSource:
         return np.array(self._seg.class_map(), np.uint8)
 
     def frame(self, i: int) -> np.ndarray:
-        """Frame i (Y, U, V), corrected by the bundle's tables when it has them (the baselines' input)."""
+        """Frame i (Y, U, V), corrected by the bundle's tables when it has them: the segmentation's input,
+        whose Y the line stage reads for thin lines, and the baselines' input."""
         img = self.set.read_image(i)
         if self._corr is not None:
             from ..chroma.onboard import correct_frame
@@ -106,12 +107,13 @@ def robot_boxes(dets: dict) -> list:
 
 
 def detect_frame(classmap: np.ndarray, camera: Camera, classes, line_params: dict | None = None,
-                 robots: bool = True) -> dict:
+                 robots: bool = True, frame: np.ndarray | None = None) -> dict:
     """Every onboard detector on one class map: robots and the ball first (when the robot stage is
     available and `robots`), then lines, corners and the centre circle, with the robots' boxes as the
-    line stage's occluders. `camera` carries the frame's pose."""
+    line stage's occluders. `camera` carries the frame's pose; `frame` (optional, the corrected Y, U, V
+    frame the map came from) lets the line stage find lines too thin for the map."""
     rb = detect_robots(classmap, camera, classes) if robots else {}
-    out = detect_lines(classmap, camera, classes, params=line_params, occluders=robot_boxes(rb))
+    out = detect_lines(classmap, camera, classes, params=line_params, occluders=robot_boxes(rb), frame=frame)
     out.update(rb)
     return out
 
@@ -141,8 +143,9 @@ def detect_set(set_path: str | Path, tables: str | Path | None = None, masks: bo
         for i in frames_iter:
             cm = src.classmap(i)
             cam = imageset.camera(i)
+            yuv = src.frame(i)
             t0 = time.perf_counter()
-            det = detect_frame(cm, cam, src.classes, line_params)
+            det = detect_frame(cm, cam, src.classes, line_params, frame=yuv)
             seconds += time.perf_counter() - t0
             frames.append({"id": imageset.frames[i].id, "detections": det})
             counts["lines"] += len(det["lines"])

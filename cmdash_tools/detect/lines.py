@@ -107,12 +107,15 @@ def _boxes(occluders) -> np.ndarray | None:
 
 
 def detect_lines(classmap: np.ndarray, camera: Camera, classes, params: dict | None = None,
-                 stats: bool = False, occluders=None) -> dict:
+                 stats: bool = False, occluders=None, frame: np.ndarray | None = None) -> dict:
     """Lines, corners and the centre circle of one frame's class map (H x W uint8 class indices).
 
     `camera` carries the frame's T_robot_camera (the horizon and the robot frame come from it);
     `classes` is the class list the map's indices refer to. `occluders`: inclusive pixel boxes
     [u0, v0, u1, v1] of robots found in the frame; a line lying mostly inside one is that robot's.
+    `frame` (optional): the frame the map came from (H x W x 3 Y, U, V, colour-corrected like the
+    segmentation's input, or H x W Y); its Y channel shows lines too thin (about 2 px and under) for
+    the class map, which the stage then also finds (docs/vision.md, "Thin lines").
     With `stats`, the result also holds the core's counters under "line_stats" (contours, pieces,
     pairs, overflow).
     """
@@ -122,7 +125,12 @@ def detect_lines(classmap: np.ndarray, camera: Camera, classes, params: dict | N
         raise ValueError(f"class map is {w}x{h}, the camera {camera.width}x{camera.height}")
     green, white, unknown = line_classes(classes)
     det = detector(w, h, params)
-    det.detect(cm, green, white, core_camera(camera), unknown, _boxes(occluders))
+    fr = None
+    if frame is not None:
+        fr = np.ascontiguousarray(frame, np.uint8)
+        if fr.shape[:2] != (h, w):
+            raise ValueError(f"frame is {fr.shape[1]}x{fr.shape[0]}, the class map {w}x{h}")
+    det.detect(cm, green, white, core_camera(camera), unknown, _boxes(occluders), fr)
     out = results(det)
     if stats:
         out["line_stats"] = dict(det.stats())

@@ -436,8 +436,9 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
             cam = imageset.camera(i)
             rb = detect_robots(cm, cam, src.classes)
             boxes = robot_boxes(rb)
+            yuv = src.frame(i)
             t0 = time.perf_counter()
-            det = detect_lines(cm, cam, src.classes, params=line_params, occluders=boxes)
+            det = detect_lines(cm, cam, src.classes, params=line_params, occluders=boxes, frame=yuv)
             t_ours += time.perf_counter() - t0
             det.update(rb)
             truth = fr.truth or {}
@@ -447,7 +448,6 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
             if "lsd" in baselines:
                 from ..detect.baseline_lsd import detect_lines_lsd
 
-                yuv = src.frame(i)
                 t0 = time.perf_counter()
                 base = detect_lines_lsd(yuv, cm, cam, src.classes, params=line_params, occluders=boxes)
                 t_base += time.perf_counter() - t0
@@ -457,7 +457,7 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
 
                 robot_base_pairs.append((truth, detect_robots_contours(cm, cam, src.classes)))
             if i in draw_ids:
-                drawings.append((fr.id, overlay(src.frame(i), truth, det, base)))
+                drawings.append((fr.id, overlay(yuv, truth, det, base)))
 
     n = max(len(pairs), 1)
     figures = {"set": str(imageset.root), "frames": len(pairs), "source": src.kind,

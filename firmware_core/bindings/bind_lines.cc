@@ -15,6 +15,7 @@ namespace {
 
 using Borders = nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using Boxes = nb::ndarray<const std::int32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using AnyImage = nb::ndarray<const std::uint8_t, nb::c_contig, nb::device::cpu>;
 
 const cmdash::ImageBox* boxes_of(const std::optional<Boxes>& b, int* n) {
   *n = 0;
@@ -62,6 +63,18 @@ const Field kFields[] = {
     {"circle_min_ring_px", &cmdash::LineParams::circle_min_ring_px, nullptr},
     {"circle_min_white", &cmdash::LineParams::circle_min_white, nullptr},
     {"max_range_mm", &cmdash::LineParams::max_range_mm, nullptr},
+    {"thin_lines", nullptr, &cmdash::LineParams::thin_lines},
+    {"thin_max_width_px", &cmdash::LineParams::thin_max_width_px, nullptr},
+    {"thin_min_peak", &cmdash::LineParams::thin_min_peak, nullptr},
+    {"thin_min_excess", &cmdash::LineParams::thin_min_excess, nullptr},
+    {"thin_excess_lo", &cmdash::LineParams::thin_excess_lo, nullptr},
+    {"thin_excess_hi", &cmdash::LineParams::thin_excess_hi, nullptr},
+    {"thin_max_rms_px", &cmdash::LineParams::thin_max_rms_px, nullptr},
+    {"thin_min_samples", nullptr, &cmdash::LineParams::thin_min_samples},
+    {"thin_min_ground_factor", &cmdash::LineParams::thin_min_ground_factor, nullptr},
+    {"thin_background_px", nullptr, &cmdash::LineParams::thin_background_px},
+    {"thin_min_width_px", &cmdash::LineParams::thin_min_width_px, nullptr},
+    {"thin_noise_k", &cmdash::LineParams::thin_noise_k, nullptr},
     {"max_points", nullptr, &cmdash::LineParams::max_points},
     {"max_contours", nullptr, &cmdash::LineParams::max_contours},
     {"max_pieces", nullptr, &cmdash::LineParams::max_pieces},
@@ -117,16 +130,28 @@ void bind_lines(nb::module_& m) {
       .def(
           "detect",
           [](cmdash::LineDetector& d, const Plane& classmap, int green, int white, const cmdash::Camera& cam,
-             int unknown, const std::optional<Boxes>& occluders) {
+             int unknown, const std::optional<Boxes>& occluders, const std::optional<AnyImage>& frame) {
             int n = 0;
             const cmdash::ImageBox* boxes = boxes_of(occluders, &n);
-            check(d.detect(plane_view(classmap), cmdash::LineClasses{green, white, unknown}, cam, boxes, n));
+            cmdash::ImageView luma;
+            if (frame) {
+              if (frame->ndim() != 2 && frame->ndim() != 3)
+                throw std::invalid_argument("frame must be H x W or H x W x C uint8");
+              luma.data = frame->data();
+              luma.height = static_cast<int>(frame->shape(0));
+              luma.width = static_cast<int>(frame->shape(1));
+              luma.channels = frame->ndim() == 3 ? static_cast<int>(frame->shape(2)) : 1;
+              luma.stride = static_cast<std::ptrdiff_t>(luma.width) * luma.channels;
+            }
+            check(d.detect(plane_view(classmap), cmdash::LineClasses{green, white, unknown}, cam, boxes, n,
+                           frame ? &luma : nullptr));
             return d.num_lines();
           },
           nb::arg("classmap"), nb::arg("green"), nb::arg("white"), nb::arg("camera"), nb::arg("unknown") = -1,
-          nb::arg("occluders") = nb::none(),
-          "Run the stage on an H x W uint8 class map; returns the number of lines. Results via lines(), "
-          "corners(), circle(), stats().")
+          nb::arg("occluders") = nb::none(), nb::arg("frame") = nb::none(),
+          "Run the stage on an H x W uint8 class map; returns the number of lines. `frame` (optional): the "
+          "colour-corrected frame (H x W x 3 Y, U, V, or H x W Y) for lines too thin for the class map. Results "
+          "via lines(), corners(), circle(), stats().")
       .def(
           "detect_from_borders",
           [](cmdash::LineDetector& d, const Plane& classmap, int green, int white, const cmdash::Camera& cam,
@@ -218,6 +243,11 @@ void bind_lines(nb::module_& m) {
         e["circle_stage"] = s.circle_stage;
         e["circle_best"] = nb::make_tuple(s.circle_best[0], s.circle_best[1], s.circle_best[2], s.circle_best[3]);
         e["line_candidates"] = s.line_candidates;
+        e["thin_ridges"] = s.thin_ridges;
+        e["thin_chains"] = s.thin_chains;
+        e["thin_candidates"] = s.thin_candidates;
+        e["thin_contrast"] = s.thin_contrast;
+        e["thin_noise"] = s.thin_noise;
         e["overflow"] = s.overflow();
         nb::list which;
         if (s.overflow_points) which.append("points");

@@ -1,6 +1,7 @@
 // The line stage on class maps rendered here by projecting ground geometry through the camera.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -322,3 +323,63 @@ TEST(Lines, ProjectedWidthMatchesTheGeometry) {
 }
 
 }  // namespace
+
+namespace {
+
+// A Y plane: carpet 80 plus 90 times each pixel's covered fraction (5 x 5 samples) of the 25 mm strips
+// x = xs[i] on the ground, plus Gaussian noise; dark above the horizon.
+std::vector<std::uint8_t> render_y(const cmdash::Camera& cam, const std::vector<double>& xs, double noise,
+                                   unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::vector<std::uint8_t> y(static_cast<std::size_t>(kW) * kH, 20);
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      int on = 0, seen = 0;
+      for (int a = 0; a < 5; ++a)
+        for (int b = 0; b < 5; ++b) {
+          double gx, gy;
+          if (!cam.ground_point(u - 0.4 + 0.2 * a, v - 0.4 + 0.2 * b, &gx, &gy)) continue;
+          ++seen;
+          for (const double x : xs) on += std::fabs(gx - x) < 12.5;
+        }
+      if (seen < 25) continue;
+      const double val = 80 + 90.0 * on / 25 + noise * n01(rng);
+      y[static_cast<std::size_t>(v) * kW + u] = static_cast<std::uint8_t>(std::clamp(val, 0.0, 255.0));
+    }
+  return y;
+}
+
+}  // namespace
+
+TEST(Lines, AThinLineOnlyYShowsIsFoundFromY) {
+  // The class map shows the near line only; the far one is under a pixel wide (its mixed pixels are
+  // green). With the frame's Y both are found, the far one where it projects; carpet noise alone adds
+  // nothing.
+  const cmdash::Camera cam = ers7(230, 0.5, 0.2, 0.03, 120);
+  const auto m = render(cam, [](double x, double) { return std::fabs(x - 550) < 12.5 ? kWhite : kGreen; });
+  const auto y = render_y(cam, {550, 1400}, 2.0, 5);
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  const cmdash::ImageView yv = cmdash::make_view(y.data(), kW, kH, 1);
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(det.num_lines(), 1);
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, nullptr, 0, &yv), cmdash::LineStatus::Ok);
+  ASSERT_EQ(det.num_lines(), 2);
+  EXPECT_GE(det.stats().thin_candidates, 1);
+  int far = 0;
+  for (int i = 0; i < det.num_lines(); ++i) {
+    const cmdash::LinePercept& L = det.lines()[i];
+    if (std::fabs(L.robot[0][0] - 1400) < 100 && std::fabs(L.robot[1][0] - 1400) < 100) {
+      ++far;
+      for (int e = 0; e < 2; ++e) EXPECT_LT(image_dist_to_ground_line(cam, L.image[e], 1400, -1, 1400, 1), 0.7);
+    }
+  }
+  EXPECT_EQ(far, 1);
+  const auto noisy = render_y(cam, {550}, 6.0, 9);
+  const cmdash::ImageView nv = cmdash::make_view(noisy.data(), kW, kH, 1);
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, nullptr, 0, &nv), cmdash::LineStatus::Ok);
+  EXPECT_EQ(det.num_lines(), 1);
+  const cmdash::ImageView bad = cmdash::make_view(y.data(), kW / 2, kH, 1);
+  EXPECT_EQ(det.detect(view(m), kClasses, cam, nullptr, 0, &bad), cmdash::LineStatus::BadImage);
+}

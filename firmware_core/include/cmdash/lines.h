@@ -60,6 +60,22 @@ struct LineParams {
   double circle_min_ring_px = 1.0;    // ring samples thinner than this in the image are not judged
   double circle_min_white = 0.65;     // of the judged ring samples
   double max_range_mm = 4500.0;      // ground points farther than this are not used for arcs or the circle
+  // Thin lines (1-2 px wide or less in the image), from the frame's Y channel when it is given: a bright
+  // ridge with green on both sides whose integrated brightness excess across it is the white-green
+  // contrast times the projected line width.
+  int thin_lines = 1;                 // 0: off
+  double thin_max_width_px = 2.0;     // wider lines are left to the border pairs
+  int thin_background_px = 2;         // carpet sampled this far either side of a ridge (2..4)
+  double thin_min_width_px = 0.5;     // narrower (projected) is not reliably seen: clipped there
+  double thin_min_peak = 0.12;        // per sample: peak over the brighter background, in contrasts
+  double thin_min_excess = 0.25;      // per sample: integrated excess, in contrast x px
+  double thin_noise_k = 2.0;          // per sample: peak at least this many noise sigmas (of a difference)
+  double thin_excess_lo = 0.45;       // a chain's mean excess / (contrast x projected width) within
+  double thin_excess_hi = 2.2;        //   [lo, hi]
+  double thin_max_rms_px = 0.45;      // a chain's straightness
+  int thin_min_samples = 8;           // ridge samples in a chain
+  double thin_min_ground_factor = 1.0;  // a line of thin runs alone this much shorter on the ground than the
+                                        //   circle's outer diameter may be a flattened piece of the ring
   // Capacities (overflow is reported in LineStats, never a crash).
   int max_points = 0;      // crack edges kept per frame; 0 = width * height
   int max_contours = 1024;
@@ -105,6 +121,9 @@ struct LineStats {
   int circle_stage = 0;  // furthest check passed: 1 hypotheses, 2 ring, 3 halfway line, 4 halves, 5 found
   float circle_best[4] = {0, 0, 0, 0};  // best refined hypothesis: ring samples seen, white, green in, out
   int line_candidates = 0;
+  int thin_ridges = 0, thin_chains = 0, thin_candidates = 0;
+  float thin_contrast = 0;  // white - green mean Y of the frame (0: thin lines not searched)
+  float thin_noise = 0;     // the carpet's Y noise, sigma
   bool overflow_points = false, overflow_contours = false, overflow_pieces = false, overflow_pairs = false,
        overflow_lines = false, overflow_corners = false, overflow_arcs = false;
   bool overflow() const {
@@ -153,8 +172,10 @@ class LineDetector {
   // call.
   // `occluders` (may be null): boxes of robots found by the robot stage; a line lying mostly inside one
   // is part of that robot (its white legs and body), not a field line.
+  // `luma` (may be null): the (colour-corrected) frame, of which channel 0 (Y) is read, for lines too
+  // thin for the class map to show.
   LineStatus detect(const ImageView& classmap, const LineClasses& classes, const Camera& cam,
-                    const ImageBox* occluders = nullptr, int n_occluders = 0);
+                    const ImageBox* occluders = nullptr, int n_occluders = 0, const ImageView* luma = nullptr);
 
   // The same green-side checks, pairing, merging and corners, on border segments found elsewhere (the
   // baseline); no contours and no circle.
@@ -201,8 +222,14 @@ class LineDetector {
     double width, wexp, weight;
     double sn, sx, sy, sxx, sxy, syy;  // moments of the segment as a uniform mass (for joint fits)
     float green[2];
-    int pieces;
+    int pieces, thin;      // border pairs and thin-line runs merged into it
     bool alive;
+  };
+  struct Chain {             // ridge samples linked across scanlines
+    int n, head, tail;       // samples, first and last (a list through tnext_)
+    int first_a, last_a;     // scanline of its first and last sample
+    float first_c, last_c;   // sub-pixel position along the scan there
+    std::uint8_t scan;       // 0 columns (v varies along the scan), 1 rows
   };
   struct Arc {
     int contour, i0, i1;
@@ -225,6 +252,19 @@ class LineDetector {
   std::vector<Pair> pairs_;
   std::vector<Cand> cands_;
   std::vector<Arc> arcs_;
+  std::vector<Chain> chains_;
+  std::vector<std::uint8_t> tplane_;  // Y (ground pixels only)
+  std::vector<std::int16_t> colpk_;   // per column: the rows of its Y peaks
+  std::vector<int> col_n_;
+  std::vector<std::uint8_t> tflag_;   // one scanline's peak flags
+  std::vector<int> slot_;             // 3 scanlines x position: the chain with a sample there, -1
+  std::vector<std::uint8_t> ridge_;   // per pixel: a thin-line ridge sample
+  std::vector<float> tsamp_;          // ridge samples: x, y (sub-pixel centre) and integrated excess
+  std::vector<int> tnext_;            // next sample of the same chain, -1 at its end
+  std::vector<float> tpts_;           // one chain's samples in order
+  const ImageView* luma_ = nullptr;
+  ImageView cm_;
+  LineClasses cls_;
   std::vector<LinePercept> lines_;
   std::vector<CornerPercept> corners_;
   std::vector<std::int16_t> row_lo_, row_hi_;
@@ -247,6 +287,9 @@ class LineDetector {
   void measure_sides(Piece& pc) const;
   void find_arcs(int ci, int first_piece, const Camera& cam);
   void pair_pieces(const Camera& cam);
+  void thin_candidates(const Camera& cam);
+  bool thin_segment(const Camera& cam, double C, const float* q, int n, int scan, int ccap);
+  bool ridge_near(double u, double v) const;
   void build_lines(const Camera& cam, const ImageBox* occluders, int n_occluders);
   void find_corners(const Camera& cam);
   void find_circle(const Camera& cam);
