@@ -110,7 +110,15 @@ def eval_vision_cmd(set_path, out, tables, masks, baselines, samples, force, as_
     if "baseline_lsd_ms_per_frame" in sp:
         s += f"   | LSD baseline {sp['baseline_lsd_ms_per_frame']:.3f} ms/frame   x{sp['speedup_vs_lsd']:.1f} faster"
     lines.append(s)
-    for part in ("robots", "ball", "baseline_contours"):
-        if part in f:
-            lines.append(f"  {part}: see report.json")
+    if "robots" in f:
+        for band, label in (("within", "within 1.2 m"), ("beyond", "beyond 1.2 m")):
+            r = f["robots"].get(band, {})
+            lines.append(f"  robots {label}: recall {_pct(r.get('recall'))}, precision {_pct(r.get('precision'))}, "
+                         f"team {_pct(r.get('team_accuracy'))}, median distance error "
+                         f"{_pct(r.get('distance_error_median_rel'))} of the distance (n={r.get('truth')})")
+    if "comparison_contours" in f:
+        c = f["comparison_contours"]
+        lines.append(f"  contours baseline within 1.2 m: recall {_pct(c['recall'][1])}, precision {_pct(c['precision'][1])}"
+                     f"   (ours {_pct(c['recall'][0])}, {_pct(c['precision'][0])}); better recall at equal precision: "
+                     f"{c['better_recall_at_precision']}")
     emit(f, as_json, lines)

@@ -471,6 +471,10 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
         figures["robots"] = score_robots(pairs)
         figures["ball"] = score_ball(pairs)
     figures["targets"] = targets_report(figures)
+    if have_robots:
+        from .robots import robot_targets
+
+        figures["targets"].update(robot_targets(figures))
     if "lsd" in baselines:
         bl = _strip(score_lines(base_pairs))
         bc = score_corners(base_pairs)
@@ -482,7 +486,10 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
     if "contours" in baselines and have_robots:
         from .robots import score_robots
 
+        from .robots import compare_with_baseline
+
         figures["baseline_contours"] = {"robots": score_robots(robot_base_pairs)}
+        figures["comparison_contours"] = compare_with_baseline(figures["robots"], figures["baseline_contours"]["robots"])
 
     with atomic_dir(out_dir, force) as tmp:
         rep = Report(f"Vision: {imageset.root.name}")
