@@ -17,9 +17,11 @@ def _source_options(fn):
     return fn
 
 
-def _check_source(tables, masks):
-    if (tables is None) == (not masks):
-        raise click.UsageError("give either --tables TABLES (segment with the onboard core) or --masks")
+def _check_source(tables, masks, detections=None):
+    # detections=False: the command has no --detections option.
+    if (tables is not None) + bool(masks) + (detections not in (None, False)) != 1:
+        raise click.UsageError("give one of --tables TABLES (segment with the onboard core), --masks"
+                               + (" or --detections FILE" if detections is not False else ""))
 
 
 @main.command("detect")
@@ -34,15 +36,16 @@ def detect_cmd(set_path, out, tables, masks, force, as_json):
 
     Writes cmdash-detections/1: image coordinates (px) and robot-frame ground points (mm) per item.
     """
-    _check_source(tables, masks)
+    _check_source(tables, masks, False)
     from ..detect.frame import detect_set
-    from ..io.atomic import check_output, write_json
+    from ..io.atomic import check_output
+    from ..io.detections import write_detections
 
     check_output(out, force)
     log(f"detecting in {set_path} ...")
     doc, summary = detect_set(set_path, tables=tables, masks=masks,
                               progress=lambda it: progress(it, "frames", length=len(it)))
-    write_json(out, doc)
+    write_detections(out, doc)
     summary["out"] = str(out)
     c = summary["counts"]
     emit(summary, as_json,
@@ -72,23 +75,27 @@ def _line(label, v, fmt="{:.3f}"):
                    "same pairing) and/or contours (robots by OpenCV contours). Repeatable.")
 @click.option("--samples", default=6, show_default=True, type=click.IntRange(0, 64),
               help="Frames drawn with detections over truth.")
+@click.option("--detections", type=click.Path(), default=None,
+              help="Score this cmdash-detections/1 file (any detector's) instead of running the core.")
 @force_option
 @json_option
 @run_command
-def eval_vision_cmd(set_path, out, tables, masks, baselines, samples, force, as_json):
+def eval_vision_cmd(set_path, out, tables, masks, baselines, samples, detections, force, as_json):
     """Detect on every frame of SET and score against its truth (rules in docs/vision.md).
 
     Prints the figures beside the targets (and the baseline's, with their ratio); writes REPORT_DIR with
     index.html, report.json, detections.json and overlays of detections against truth.
     """
-    _check_source(tables, masks)
+    _check_source(tables, masks, detections)
+    if detections is not None and baselines:
+        raise click.UsageError("--baseline needs --tables or --masks (the baselines read the class map)")
     from ..evaluate.vision import evaluate_vision
     from ..io.atomic import check_output
 
     check_output(out, force)
     log(f"evaluating vision on {set_path} ...")
     f = evaluate_vision(set_path, out, tables=tables, masks=masks, baselines=tuple(dict.fromkeys(baselines)),
-                        samples=samples, force=force,
+                        samples=samples, force=force, detections=detections,
                         progress=lambda it: progress(it, "frames", length=len(it)))
     lines = [f"{f['frames']} frames ({f['source']}); report {f['report']}"]
     comp = f.get("comparison_lsd", {})
@@ -106,10 +113,11 @@ def eval_vision_cmd(set_path, out, tables, masks, baselines, samples, force, as_
                  _mm(f["corners"].get("robot_error_mm")) + ", centre circle " +
                  _mm(f["center_circle"].get("robot_error_mm")))
     sp = f["speed"]
-    s = f"  line stage {sp['line_stage_ms_per_frame']:.3f} ms/frame"
-    if "baseline_lsd_ms_per_frame" in sp:
-        s += f"   | LSD baseline {sp['baseline_lsd_ms_per_frame']:.3f} ms/frame   x{sp['speedup_vs_lsd']:.1f} faster"
-    lines.append(s)
+    if "line_stage_ms_per_frame" in sp:
+        s = f"  line stage {sp['line_stage_ms_per_frame']:.3f} ms/frame"
+        if "baseline_lsd_ms_per_frame" in sp:
+            s += f"   | LSD baseline {sp['baseline_lsd_ms_per_frame']:.3f} ms/frame   x{sp['speedup_vs_lsd']:.1f} faster"
+        lines.append(s)
     if "robots" in f:
         for band, label in (("within", "within 1.2 m"), ("beyond", "beyond 1.2 m")):
             r = f["robots"].get(band, {})

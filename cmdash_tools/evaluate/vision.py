@@ -396,13 +396,15 @@ def _strip(d: dict) -> dict:
 
 
 def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselines: tuple = (), samples: int = 6,
-                    force: bool = False, line_params: dict | None = None, progress=None) -> dict:
+                    force: bool = False, line_params: dict | None = None, progress=None,
+                    detections=None) -> dict:
     """Detect on every frame of a labelled field set and score against its truth.
 
     Writes REPORT_DIR atomically: index.html (figures, targets, overlays), report.json (the figures),
     detections.json (cmdash-detections/1) and overlay PNGs. Returns the figures (see docs/vision.md).
     `baselines`: any of "lsd" (lines and corners by OpenCV's LSD + the same pairing) and "contours"
     (robots by OpenCV contours), scored by the same rules and timed in the same run.
+    `detections`: a cmdash-detections/1 file (any detector's) to score instead of running the core.
     """
     import contextlib
     import time
@@ -421,7 +423,17 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
     _check_posed(imageset)
     if not any(f.truth is not None for f in imageset.frames):
         raise DataError(imageset.json_path, "no frame has truth to score against")
-    src = FrameSource(imageset, tables=tables, masks=masks)
+    given = None
+    if detections is not None:
+        from ..io.detections import read_detections
+
+        given = read_detections(detections)
+        missing = [f.id for f in imageset.frames if f.id not in given]
+        if missing:
+            raise DataError(detections, f"has no detections for frame {missing[0]} of {imageset.json_path}")
+        if baselines:
+            raise ValueError("baselines need --tables or --masks")
+    src = None if given is not None else FrameSource(imageset, tables=tables, masks=masks)
     have_robots = robots_available()
     pairs, base_pairs, robot_base_pairs, doc_frames = [], [], [], []
     t_ours = t_base = 0.0
@@ -432,6 +444,14 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
     with bar as frames_iter:
         for i in frames_iter:
             fr = imageset.frames[i]
+            truth = fr.truth or {}
+            if given is not None:
+                det = given[fr.id]
+                pairs.append((truth, det))
+                doc_frames.append({"id": fr.id, "detections": det})
+                if i in draw_ids:
+                    drawings.append((fr.id, overlay(imageset.read_image(i), truth, det, None)))
+                continue
             cm = src.classmap(i)
             cam = imageset.camera(i)
             rb = detect_robots(cm, cam, src.classes)
@@ -441,7 +461,6 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
             det = detect_lines(cm, cam, src.classes, params=line_params, occluders=boxes, frame=yuv)
             t_ours += time.perf_counter() - t0
             det.update(rb)
-            truth = fr.truth or {}
             pairs.append((truth, det))
             doc_frames.append({"id": fr.id, "detections": det})
             base = None
@@ -460,11 +479,13 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
                 drawings.append((fr.id, overlay(yuv, truth, det, base)))
 
     n = max(len(pairs), 1)
-    figures = {"set": str(imageset.root), "frames": len(pairs), "source": src.kind,
-               "tables": None if src.tables is None else str(src.tables), "baselines": list(baselines),
+    figures = {"set": str(imageset.root), "frames": len(pairs),
+               "source": "detections" if given is not None else src.kind,
+               "tables": None if src is None or src.tables is None else str(src.tables),
+               "detections": None if detections is None else str(detections), "baselines": list(baselines),
                "lines": _strip(score_lines(pairs)), "corners": score_corners(pairs),
                "center_circle": score_circle(pairs), "lines_by_width": lines_by_width(pairs),
-               "speed": {"line_stage_ms_per_frame": 1000 * t_ours / n}}
+               "speed": {} if given is not None else {"line_stage_ms_per_frame": 1000 * t_ours / n}}
     if have_robots:
         from .robots import score_ball, score_robots
 
@@ -497,7 +518,7 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
         rep.numbers = figures
         rep.write(tmp)
         write_json(tmp / "detections.json", {"format": DETECTIONS_FORMAT, "set": str(imageset.root),
-                                             "source": src.kind, "frames": doc_frames})
+                                             "source": figures["source"], "frames": doc_frames})
         if drawings:
             from .report import save_png
 
