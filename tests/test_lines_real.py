@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from cmdash_tools.colortable.segment import segmenter_for
+from cmdash_tools.detect.frame import detect_robots, robot_boxes, robots_available
 from cmdash_tools.detect.lines import detect_lines
 from cmdash_tools.io.imageset import read_png
 from cmdash_tools.model import camera_pose, load_camera
@@ -50,7 +51,14 @@ def test_no_field_lines_and_no_circle_on_real_frames(real_maps, height, tilt):
     for roll in (-0.08, 0.0, 0.08):
         cam = load_camera(T_robot_camera=camera_pose(height, tilt, roll=roll, x=120.0))
         for k, (m, yuv) in enumerate(zip(maps, frames), 1):
+            # Robots' boxes change what the stage measures the paint's brightness on (and where lines are
+            # cut): whatever robots the robot stage finds, and either half of the frame taken as one.
+            boxes = [None, np.array([[0, 0, 103, 159]], np.int32), np.array([[104, 0, 207, 159]], np.int32)]
+            if robots_available():
+                boxes.append(robot_boxes(detect_robots(m, cam, classes)))
             for frame in (None, yuv):  # the class map alone, and with the thin-line path on Y
-                d = detect_lines(m, cam, classes, frame=frame)
-                assert d["lines"] == [], f"test{k}.png, height {height}, tilt {tilt}, roll {roll}, Y {frame is not None}"
-                assert d["center_circle"] is None, f"test{k}.png"
+                for occ in boxes:
+                    d = detect_lines(m, cam, classes, frame=frame, occluders=occ)
+                    where = f"test{k}.png, height {height}, tilt {tilt}, roll {roll}, Y {frame is not None}, boxes {occ}"
+                    assert d["lines"] == [], where
+                    assert d["center_circle"] is None, where

@@ -771,7 +771,7 @@ bool LineDetector::ridge_near(double u, double v) const {
   return false;
 }
 
-void LineDetector::thin_candidates(const Camera& cam) {
+void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders, int n_occluders) {
   // A line 1-2 px wide or less: the class map shows it broken or not at all (its pixels are mixed), but
   // the Y channel shows a ridge. Along every column (and row), a ridge sample is a local maximum of Y
   // standing out of the carpet's noise, with green (or unknown) carpet thin_background_px either side;
@@ -813,13 +813,19 @@ void LineDetector::thin_candidates(const Camera& cam) {
           ++nd;
         }
       } else if (cr[u] == kWhite) {
+        bool on_robot = false;  // a robot's white, often in its own shade, is no paint
+        for (int q = 0; q < n_occluders && !on_robot; ++q) {
+          const ImageBox& B = occluders[q];
+          on_robot = u >= B.u0 && u <= B.u1 && v >= B.v0 && v <= B.v1;
+        }
+        if (on_robot) continue;
         ++hist_all[yy];
         ++nall;
       }
     }
   }
   // The paint's brightness: the middle of the lines the border pairs found at least 2.5 px wide (pure
-  // paint there). White also labels walls, barriers and robots, dim or shaded: without a wide line, the
+  // paint there), outside the robots' boxes. White also labels walls, barriers and robots, dim or shaded: without a wide line, the
   // brightest tenth of the ground's white pixels.
   int hline[256] = {0};
   long nl = 0;
@@ -831,6 +837,13 @@ void LineDetector::thin_candidates(const Camera& cam) {
       const double px = sk * X.tx + X.c * X.nx, py = sk * X.ty + X.c * X.ny;
       const int xi = static_cast<int>(std::lround(px)), yi = static_cast<int>(std::lround(py));
       if (xi < 0 || yi < 0 || xi >= width_ || yi >= height_ || code_at(px, py) != kWhite) continue;
+      // Not on a robot: its white body and legs in their own shade are no paint.
+      bool on_robot = false;
+      for (int q = 0; q < n_occluders && !on_robot; ++q) {
+        const ImageBox& B = occluders[q];
+        on_robot = xi >= B.u0 && xi <= B.u1 && yi >= B.v0 && yi <= B.v1;
+      }
+      if (on_robot) continue;
       ++hline[Y.row(yi)[xi * ch]];
       ++nl;
     }
@@ -1211,7 +1224,7 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
       L.syy = W * (mys * mys + dy * dy / 12);
     }
   }
-  thin_candidates(cam);
+  thin_candidates(cam, occluders, n_occluders);
   stats_.line_candidates = n_cands_;
   // Merge collinear candidates: a line broken by a crossing, a T, a thin line's mixed pixels, or noise.
   // Two merge when one line fits both (all four ends near the joint least-squares line) and the gap
@@ -2007,6 +2020,216 @@ void LineDetector::add_x_corners(const Camera& cam) {
   }
 }
 
+bool LineDetector::on_other_line(const LinePercept& self, double u, double v) const {
+  for (int j = 0; j < n_lines_; ++j) {
+    const LinePercept& O = lines_[j];
+    if (&O == &self) continue;
+    const double pu = O.image[1][0] - O.image[0][0], pv = O.image[1][1] - O.image[0][1];
+    const double l2 = std::max(pu * pu + pv * pv, 1e-12);
+    const double t = std::clamp(((u - O.image[0][0]) * pu + (v - O.image[0][1]) * pv) / l2, 0.0, 1.0);
+    const double d = len2(O.image[0][0] + t * pu - u, O.image[0][1] + t * pv - v);
+    if (d <= 0.5 * std::max(O.width_px, O.expected_width_px) + 1.5) return true;
+  }
+  return false;
+}
+
+bool LineDetector::ring_piece(const Camera& cam, const LinePercept& L) const {
+  // A flat-looking piece of a centre circle the circle stage did not find: the rest of the ring is in
+  // view where a circle of the ring's radius touching the line at its middle would run. A straight field
+  // line has carpet there (the halfway line crosses the ring at two points only).
+  if (!L.has_robot || p_.ring_check_min_white <= 0) return false;
+  const double mx = 0.5 * (L.robot[0][0] + L.robot[1][0]), my = 0.5 * (L.robot[0][1] + L.robot[1][1]);
+  const double dx = L.robot[1][0] - L.robot[0][0], dy = L.robot[1][1] - L.robot[0][1];
+  const double gl = len2(dx, dy);
+  if (gl < 1e-6) return false;
+  const double tx = dx / gl, ty = dy / gl;
+  const double R = p_.circle_radius_mm;
+  // Much longer on the ground than the ring is wide, it is no piece of it (twice: far lines' ends are
+  // uncertain in depth, and a ring piece may have merged with something collinear).
+  if (gl > 4 * (R + 0.5 * p_.line_width_mm)) return false;
+  constexpr int kSamples = 36;
+  struct Dirs {
+    double c[kSamples], s[kSamples];
+    Dirs() {
+      for (int k = 0; k < kSamples; ++k) {
+        c[k] = std::cos((k + 0.5) * 2 * kPi / kSamples);
+        s[k] = std::sin((k + 0.5) * 2 * kPi / kSamples);
+      }
+    }
+  };
+  static const Dirs dirs;  // sample directions relative to the tangent point's
+  const int kMaxJudged = kSamples - 2 * (70 * kSamples / 360);  // samples away from the line
+  const double kRingClear = 0.5 * p_.line_width_mm + 50.0;  // mm from the ring's middle: carpet
+  for (const double sd : {1.0, -1.0}) {
+    // The line's middle is the ring's apex only up to the chord's sagitta: a few centre distances.
+    for (const double dr : {0.0, -0.15, 0.15, -0.3}) {
+      const double d = R * (1.0 + dr);
+      const double cx = mx - sd * ty * d, cy = my + sd * tx * d;  // centre on the sd side of the line
+      const double c0 = (mx - cx) / d, s0 = (my - cy) / d;  // towards the tangent point
+      int judged = 0, white = 0;
+      for (int k = 0; k < kSamples; ++k) {
+        if (dirs.c[k] > std::cos(70 * kDeg)) continue;  // along the line itself
+        double u, v;
+        const double ca = c0 * dirs.c[k] - s0 * dirs.s[k], sa = s0 * dirs.c[k] + c0 * dirs.s[k];
+        if (!project_ground(cam, cx + R * ca, cy + R * sa, &u, &v)) continue;
+        if (u < 1 || v < 1 || u > width_ - 2 || v > height_ - 2) continue;
+        const std::uint8_t c = code_at(u, v);
+        if (c == kVoid || c == kOther) continue;
+        bool w = ridge_near(u, v);
+        for (int yy = -1; yy <= 1 && !w; ++yy)
+          for (int xx = -1; xx <= 1 && !w; ++xx) w = code_at(u + xx, v + yy) == kWhite;
+        if (w) {
+          if (on_other_line(L, u, v)) continue;  // white explained by another line
+          // The ring is a band of paint with carpet on both sides (not the white beyond the field's edge).
+          double ui, vi, uo, vo;
+          w = project_ground(cam, cx + (R - kRingClear) * ca, cy + (R - kRingClear) * sa, &ui, &vi) &&
+              project_ground(cam, cx + (R + kRingClear) * ca, cy + (R + kRingClear) * sa, &uo, &vo);
+          if (w) {
+            const std::uint8_t ci = code_at(ui, vi), co = code_at(uo, vo);
+            w = (ci == kGreen || ci == kUnknown) && (co == kGreen || co == kUnknown);
+          }
+        }
+        ++judged;
+        white += w;
+        // Too many carpet samples already: this circle is not the ring.
+        if (judged - white > (1.0 - p_.ring_check_min_white) * kMaxJudged) break;
+      }
+      if (judged >= p_.ring_check_min_samples && white >= p_.ring_check_min_white * judged) return true;
+    }
+  }
+  return false;
+}
+
+void LineDetector::drop_ring_pieces(const Camera& cam) {
+  // Judged against all lines first (another line explains the white it crosses), then removed.
+  std::uint64_t ring = 0;
+  const int n = std::min(n_lines_, 64);
+  for (int i = 0; i < n; ++i)
+    if (ring_piece(cam, lines_[i])) ring |= std::uint64_t{1} << i;
+  int keep = 0;
+  for (int i = 0; i < n_lines_; ++i)
+    if (i >= 64 || !(ring >> i & 1)) lines_[keep++] = lines_[i];
+  n_lines_ = keep;
+}
+
+void LineDetector::split_hidden(const Camera& cam, const ImageBox* occluders, int n_occluders) {
+  // A line seen behind a robot's legs or the ball is merged across them (its pieces are collinear), but
+  // it is seen only between them: it is reported as the pieces that are seen. Hidden = the class map
+  // shows something other than line, carpet or mixed pixels on the line's middle, or, inside a robot's
+  // box, white wider than the line on both sides of it (a leg standing in front of it).
+  if (p_.hidden_split_px <= 0) return;
+  constexpr int kMaxRuns = 16;
+  const int cap = static_cast<int>(lines_.size());
+  const int n0 = n_lines_;
+  for (int i = 0; i < n0; ++i) {
+    const LinePercept L = lines_[i];
+    const double u0 = L.image[0][0], v0 = L.image[0][1];
+    const double du = L.image[1][0] - u0, dv = L.image[1][1] - v0;
+    const double len = len2(du, dv);
+    if (len < 2 * p_.min_visible_px) continue;
+    const double nu = -dv / len, nv = du / len;
+    const double side = 0.5 * std::max({static_cast<double>(L.width_px), static_cast<double>(L.expected_width_px), 1.0}) + 1.5;
+    auto blocked = [&](double u, double v) {
+      const std::uint8_t c = code_at(u, v);
+      return c == kWhite || c == kOther;
+    };
+    auto is_hidden = [&](double u, double v) {
+      if (code_at(u, v) == kOther) return true;
+      bool boxed = false;
+      for (int q = 0; q < n_occluders && !boxed; ++q) {
+        const ImageBox& B = occluders[q];
+        boxed = u >= B.u0 && u <= B.u1 && v >= B.v0 && v <= B.v1;
+      }
+      return boxed && blocked(u + side * nu, v + side * nv) && blocked(u - side * nu, v - side * nv);
+    };
+    const double step = 0.5;
+    const int ns = static_cast<int>(len / step) + 1;
+    double run_lo[kMaxRuns], run_hi[kMaxRuns];
+    int nr = 0;
+    bool cut = false;
+    double vis_lo = -1, vis_hi = -1, hid_lo = -1;  // the current visible run; the start of a hidden run
+    for (int k = 0; k <= ns; ++k) {
+      const double s = std::min(k * step, len);
+      const bool hidden = k < ns && is_hidden(u0 + s * du / len, v0 + s * dv / len);
+      if (hidden) {
+        if (hid_lo < 0) hid_lo = s;
+        continue;
+      }
+      if (hid_lo >= 0) {
+        // A hidden run ends here (or at the line's end): long enough, it cuts the line.
+        const bool at_end = k == ns;
+        if (s - hid_lo >= p_.hidden_split_px || vis_lo < 0 || at_end) {
+          if (vis_lo >= 0 && nr < kMaxRuns) {
+            run_lo[nr] = vis_lo;
+            run_hi[nr] = vis_hi;
+            ++nr;
+          }
+          cut = cut || s - hid_lo >= p_.hidden_split_px;
+          vis_lo = -1;
+        }
+        hid_lo = -1;
+      }
+      if (k == ns) break;
+      if (vis_lo < 0) vis_lo = s;
+      vis_hi = s;
+    }
+    if (vis_lo >= 0 && nr < kMaxRuns) {
+      run_lo[nr] = vis_lo;
+      run_hi[nr] = std::min(vis_hi + step, len);
+      ++nr;
+    }
+    if (!cut) continue;
+    int first = -1, made = 0;
+    int idx[kMaxRuns];
+    for (int r = 0; r < nr; ++r) {
+      if (run_hi[r] - run_lo[r] < p_.min_visible_px) continue;
+      int dst;
+      if (first < 0) {
+        dst = first = i;
+      } else if (n_lines_ < cap) {
+        dst = n_lines_++;
+      } else {
+        stats_.overflow_lines = true;
+        break;
+      }
+      LinePercept& P = lines_[dst];
+      P = L;
+      const double se[2] = {run_lo[r], run_hi[r]};
+      for (int e = 0; e < 2; ++e) {
+        const double u = u0 + se[e] * du / len, v = v0 + se[e] * dv / len;
+        P.image[e][0] = static_cast<float>(u);
+        P.image[e][1] = static_cast<float>(v);
+        double x = 0, y = 0;
+        if (!ground(cam, u, v, &x, &y)) P.has_robot = false;
+        P.robot[e][0] = static_cast<float>(x);
+        P.robot[e][1] = static_cast<float>(y);
+      }
+      idx[made++] = dst;
+    }
+    if (made == 0) continue;  // nothing long enough seen: left whole
+    // Corners made with the line name the piece they are at.
+    for (int c = 0; c < n_corners_; ++c) {
+      CornerPercept& K = corners_[c];
+      for (int* which : {&K.line_a, &K.line_b}) {
+        if (*which != i) continue;
+        double best = 1e30;
+        for (int m = 0; m < made; ++m) {
+          const LinePercept& P = lines_[idx[m]];
+          const double pu = P.image[1][0] - P.image[0][0], pv = P.image[1][1] - P.image[0][1];
+          const double l2 = std::max(pu * pu + pv * pv, 1e-12);
+          const double t = std::clamp(((K.image[0] - P.image[0][0]) * pu + (K.image[1] - P.image[0][1]) * pv) / l2,
+                                      0.0, 1.0);
+          const double d = len2(P.image[0][0] + t * pu - K.image[0], P.image[0][1] + t * pv - K.image[1]);
+          if (d < best) {
+            best = d;
+            *which = idx[m];
+          }
+        }
+      }
+    }
+  }
+}
+
 LineStatus LineDetector::detect(const ImageView& classmap, const LineClasses& classes, const Camera& cam,
                                 const ImageBox* occluders, int n_occluders, const ImageView* luma) {
   const LineStatus s = prepare(classmap, classes, cam);
@@ -2033,8 +2256,10 @@ LineStatus LineDetector::detect(const ImageView& classmap, const LineClasses& cl
   pair_pieces(cam);
   build_lines(cam, occluders, n_occluders);
   find_circle(cam);
+  drop_ring_pieces(cam);
   find_corners(cam);
   add_x_corners(cam);
+  split_hidden(cam, occluders, n_occluders);
   return LineStatus::Ok;
 }
 
@@ -2078,6 +2303,7 @@ LineStatus LineDetector::detect_from_borders(const ImageView& classmap, const Li
   pair_pieces(cam);
   build_lines(cam, occluders, n_occluders);
   find_corners(cam);
+  split_hidden(cam, occluders, n_occluders);
   return LineStatus::Ok;
 }
 

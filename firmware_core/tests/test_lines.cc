@@ -383,3 +383,115 @@ TEST(Lines, AThinLineOnlyYShowsIsFoundFromY) {
   const cmdash::ImageView bad = cmdash::make_view(y.data(), kW / 2, kH, 1);
   EXPECT_EQ(det.detect(view(m), kClasses, cam, nullptr, 0, &bad), cmdash::LineStatus::BadImage);
 }
+
+namespace {
+// Row of a ground line x = x0 in image column u (the line runs across the image), -1 if not seen.
+int row_of_line(const cmdash::Camera& cam, double x0, int u) {
+  for (int v = 0; v + 1 < kH; ++v) {
+    double x1, y1, x2, y2;
+    if (cam.ground_point(u, v, &x1, &y1) && cam.ground_point(u, v + 1, &x2, &y2) && (x1 - x0) * (x2 - x0) <= 0)
+      return v;
+  }
+  return -1;
+}
+}  // namespace
+
+TEST(Lines, LegsInFrontOfALineCutItIntoTheSeenPieces) {
+  const cmdash::Camera cam = ers7(220, 0.5, 0.15);
+  auto m = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
+  // Two white legs standing in front of the line, much wider than it (their feet nearer, below it),
+  // inside a robot's box.
+  const int legs[2][2] = {{80, 88}, {120, 128}};
+  const int v80 = row_of_line(cam, 500, 84), v120 = row_of_line(cam, 500, 124);
+  ASSERT_GE(v80, 12);
+  ASSERT_GE(v120, 12);
+  for (const auto& leg : legs) {
+    const int vl = row_of_line(cam, 500, leg[0]);
+    for (int u = leg[0]; u <= leg[1]; ++u)
+      for (int v = vl - 16; v <= vl + 14 && v < kH; ++v) m[static_cast<std::size_t>(v) * kW + u] = kWhite;
+  }
+  const cmdash::ImageBox box{70, std::min(v80, v120) - 20, 138, std::max(v80, v120) + 16};
+  auto spans_a_leg = [&](const cmdash::LinePercept& L) {
+    for (const auto& leg : legs) {
+      const double lo = std::min(L.image[0][0], L.image[1][0]), hi = std::max(L.image[0][0], L.image[1][0]);
+      if (lo < leg[0] + 1 && hi > leg[1] - 1) return true;
+    }
+    return false;
+  };
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1), cmdash::LineStatus::Ok);
+  ASSERT_GE(det.num_lines(), 2);
+  for (int k = 0; k < det.num_lines(); ++k) {
+    const cmdash::LinePercept& L = det.lines()[k];
+    EXPECT_FALSE(spans_a_leg(L)) << L.image[0][0] << " .. " << L.image[1][0];
+    EXPECT_LT(image_dist_to_ground_line(cam, L.image[0], 500, -1000, 500, 1000), 0.5);
+  }
+  // Without the cut (or without the box) the line runs on across the legs.
+  cmdash::LineParams p;
+  p.hidden_split_px = 0;
+  cmdash::LineDetector whole(p);
+  ASSERT_TRUE(whole.init(kW, kH));
+  ASSERT_EQ(whole.detect(view(m), kClasses, cam, &box, 1), cmdash::LineStatus::Ok);
+  bool spans = false;
+  for (int k = 0; k < whole.num_lines(); ++k) spans = spans || spans_a_leg(whole.lines()[k]);
+  EXPECT_TRUE(spans);
+}
+
+TEST(Lines, PiecesOfACentreCircleNotFoundAreNotLines) {
+  // A centre circle without its halfway line (the circle stage needs it), seen low and flat: some of its
+  // pieces are straight in the image, but the rest of the ring is where a circle touching them runs.
+  for (const double tilt : {0.2, 0.4}) {
+    const cmdash::Camera cam = ers7(150, tilt, 0.0);
+    const auto m = render(cam, [](double x, double y) { return std::fabs(std::hypot(x - 700, y - 60) - 180) < 12.5 ? kWhite : kGreen; });
+    cmdash::LineDetector det;
+    ASSERT_TRUE(det.init(kW, kH));
+    ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+    EXPECT_FALSE(det.circle().found);
+    EXPECT_EQ(det.num_lines(), 0) << "tilt " << tilt;
+    cmdash::LineParams p;
+    p.ring_check_min_white = 0;
+    cmdash::LineDetector unchecked(p);
+    ASSERT_TRUE(unchecked.init(kW, kH));
+    ASSERT_EQ(unchecked.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+    EXPECT_GT(unchecked.num_lines(), 0) << "tilt " << tilt;
+  }
+}
+
+TEST(Lines, ARobotsShadedWhiteIsNotThePaintsBrightness) {
+  // No wide line in view: the paint's brightness comes from the brightest white pixels. A robot's
+  // white underside in its own shade (as dark as the carpet) fills most of them; measured on it, the
+  // far thin line would look far too bright to be paint. Given the robot's box, the stage measures the
+  // paint on the small bright patch outside it and finds the line.
+  const cmdash::Camera cam = ers7(230, 0.5, 0.2, 0.03, 120);
+  auto m = render(cam, [](double, double) { return kGreen; });
+  auto y = render_y(cam, {1400}, 2.0, 5);
+  const cmdash::ImageBox box{20, 90, 80, 150};
+  for (int v = box.v0; v <= box.v1; ++v)
+    for (int u = box.u0; u <= box.u1; ++u) {
+      m[static_cast<std::size_t>(v) * kW + u] = kWhite;
+      y[static_cast<std::size_t>(v) * kW + u] = 84;
+    }
+  for (int v = 140; v < 146; ++v)  // a patch of paint (a piece of something white) outside it
+    for (int u = 150; u < 156; ++u) {
+      m[static_cast<std::size_t>(v) * kW + u] = kWhite;
+      y[static_cast<std::size_t>(v) * kW + u] = 170;
+    }
+  const cmdash::ImageView yv = cmdash::make_view(y.data(), kW, kH, 1);
+  auto far_lines = [&](const cmdash::LineDetector& d) {
+    int far = 0;
+    for (int i = 0; i < d.num_lines(); ++i) {
+      const cmdash::LinePercept& L = d.lines()[i];
+      far += std::fabs(L.robot[0][0] - 1400) < 100 && std::fabs(L.robot[1][0] - 1400) < 100;
+    }
+    return far;
+  };
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, nullptr, 0, &yv), cmdash::LineStatus::Ok);
+  EXPECT_EQ(far_lines(det), 0);
+  const float dim = det.stats().thin_contrast;
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1, &yv), cmdash::LineStatus::Ok);
+  EXPECT_GT(det.stats().thin_contrast, 3 * dim);
+  EXPECT_EQ(far_lines(det), 1);
+}

@@ -6,6 +6,8 @@
 //   lines --(meet at right angles on the ground)--> L and T corners
 //   arcs --(centre hypotheses, the known ring fitted and checked through the camera, the halfway line,
 //           the two halves' triangles)--> centre circle, X corners
+//   lines --(a ring of the circle's size touching them is white: pieces of an unfound circle)--> dropped
+//   lines --(cut where robot legs or the ball hide their middle)--> the pieces seen
 // The steps and their parameters are described in docs/vision.md.
 //
 // Every output is in image coordinates (pixels, u right, v down, integer = pixel centre) and, through the
@@ -50,6 +52,11 @@ struct LineParams {
   double line_merge_gap_widths = 3.0;   // a gap of up to this many line widths (+ 4 px) is bridged...
   double line_merge_gap_mm = 300.0;     // ...and up to this on the ground when only green or unknown is in it
   double occluded_fraction = 0.6;       // a line with this much of its length inside a robot's box is the robot's
+  double hidden_split_px = 2.0;         // a line is cut where this much of its middle in a row is hidden by
+                                        //   something standing on it (robot legs, the ball); 0: never cut
+  double min_visible_px = 4.0;          // pieces of a cut line shorter than this are dropped
+  double ring_check_min_white = 0.6;    // a line is a piece of an unfound centre circle when this much of the
+  int ring_check_min_samples = 8;       //   ring touching it (at least this many samples in view) is white; 0: off
   // Corners.
   double corner_ground_angle_tol_deg = 25.0;  // field corners are right angles on the ground
   double corner_end_px = 3.0;                 // intersection within max(this, line width + 1) of an end = "end"
@@ -287,7 +294,7 @@ class LineDetector {
   void measure_sides(Piece& pc) const;
   void find_arcs(int ci, int first_piece, const Camera& cam);
   void pair_pieces(const Camera& cam);
-  void thin_candidates(const Camera& cam);
+  void thin_candidates(const Camera& cam, const ImageBox* occluders, int n_occluders);
   bool thin_segment(const Camera& cam, double C, const float* q, int n, int scan, int ccap);
   bool ridge_near(double u, double v) const;
   void build_lines(const Camera& cam, const ImageBox* occluders, int n_occluders);
@@ -297,6 +304,10 @@ class LineDetector {
   int circle_evidence(const Camera& cam, double cx, double cy, double heading, bool split, int counts[2][6],
                       int* in_view) const;
   void add_x_corners(const Camera& cam);
+  void split_hidden(const Camera& cam, const ImageBox* occluders, int n_occluders);
+  bool ring_piece(const Camera& cam, const LinePercept& L) const;
+  bool on_other_line(const LinePercept& self, double u, double v) const;
+  void drop_ring_pieces(const Camera& cam);
   std::uint8_t code_at(double u, double v) const {
     const int x = static_cast<int>(u + 1.5) - 1, y = static_cast<int>(v + 1.5) - 1;  // round half up, >= -1
     if (u < -1.5 || v < -1.5 || x > width_ || y > height_) return 0;
