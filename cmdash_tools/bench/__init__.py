@@ -36,6 +36,21 @@ class Case:
     baseline_warmup: bool = True           # False: no untimed warm-up call of the baseline
 
 
+def opencv_single_thread(fn: Callable[[], int]) -> Callable[[], int]:
+    """Run a baseline with OpenCV on one thread, as the core's stages run (a fair, single-core comparison)."""
+    def wrapped() -> int:
+        import cv2
+
+        old = cv2.getNumThreads()
+        cv2.setNumThreads(1)
+        try:
+            return fn()
+        finally:
+            cv2.setNumThreads(old)
+
+    return wrapped
+
+
 def suite(name: str):
     def deco(fn):
         SUITES[name] = fn

@@ -7,24 +7,10 @@ The class maps are what the onboard segmenter makes of rendered frames (bench/pi
 
 from __future__ import annotations
 
-from . import Case, suite
+from . import Case, opencv_single_thread, suite
 from .pipeline import field_frames
 
 TARGET_RATE = 20_000.0
-
-
-def _single_thread(fn):
-    import cv2
-
-    def wrapped():
-        old = cv2.getNumThreads()
-        cv2.setNumThreads(1)
-        try:
-            return fn()
-        finally:
-            cv2.setNumThreads(old)
-
-    return wrapped
 
 
 @suite("robots")
@@ -57,7 +43,7 @@ def robots_suite() -> list[Case]:
         return len(maps)
 
     return [
-        Case(name="robot detection on a segmented frame", run=ours, baseline=_single_thread(contours),
+        Case(name="robot detection on a segmented frame", run=ours, baseline=opencv_single_thread(contours),
              baseline_name="OpenCV contours of the obstacle mask", target_rate=TARGET_RATE,
              notes={"memory_bytes": rdet.memory_bytes,
                     "detail": f"{len(maps)} frames, {found / len(maps):.1f} robots per frame"}),

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..paths import ROOT
-from . import Case, suite
+from . import Case, opencv_single_thread, suite
 
 TEKKOTSU = ROOT / "tests" / "data" / "tekkotsu"
 TARGET_RATE = 10_000.0
@@ -112,16 +112,6 @@ def _case(name: str, frames: np.ndarray, cells: np.ndarray, correction, ncls: in
             base(f)
         return len(frames)
 
-    def set_threads(fn):
-        def wrapped():
-            old = cv2.getNumThreads()
-            cv2.setNumThreads(1)
-            try:
-                return fn()
-            finally:
-                cv2.setNumThreads(old)
-        return wrapped
-
     # Exactness first: a benchmark of a wrong answer is worthless.
     for f in frames:
         seg.process(f)
@@ -142,7 +132,7 @@ def _case(name: str, frames: np.ndarray, cells: np.ndarray, correction, ncls: in
     for _ in range(reps):
         seg.process_many(frames)
     cpu_us = (time.process_time() - c0) / (reps * len(frames)) * 1e6
-    return Case(name=name, run=ours, baseline=set_threads(theirs),
+    return Case(name=name, run=ours, baseline=opencv_single_thread(theirs),
                 baseline_name="numpy lookups + cv2.connectedComponentsWithStats per class",
                 target_rate=TARGET_RATE, target_ratio=TARGET_RATIO,
                 notes={"memory_bytes": mem,
