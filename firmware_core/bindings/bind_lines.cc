@@ -51,6 +51,8 @@ const Field kFields[] = {
     {"green_run_px", nullptr, &cmdash::LineParams::green_run_px},
     {"min_line_px", &cmdash::LineParams::min_line_px, nullptr},
     {"thin_line_length_factor", &cmdash::LineParams::thin_line_length_factor, nullptr},
+    {"min_collinear_px", &cmdash::LineParams::min_collinear_px, nullptr},
+    {"short_corner_lines", nullptr, &cmdash::LineParams::short_corner_lines},
     {"line_merge_offset_px", &cmdash::LineParams::line_merge_offset_px, nullptr},
     {"line_merge_gap_widths", &cmdash::LineParams::line_merge_gap_widths, nullptr},
     {"line_merge_gap_mm", &cmdash::LineParams::line_merge_gap_mm, nullptr},

@@ -130,6 +130,8 @@ bool LineDetector::init(int width, int height) {
   cands_.assign(static_cast<std::size_t>(std::max(p_.max_pairs, 1)), Cand{});
   arcs_.assign(static_cast<std::size_t>(std::max(p_.max_arcs, 1)), Arc{});
   lines_.assign(static_cast<std::size_t>(std::max(p_.max_lines, 1)), LinePercept{});
+  lid_.assign(static_cast<std::size_t>(std::max(p_.max_lines, 1)), -1);
+  lparent_.assign(static_cast<std::size_t>(std::max(p_.max_lines, 1)), -1);
   corners_.assign(static_cast<std::size_t>(std::max(p_.max_corners, 1)), CornerPercept{});
   row_lo_.assign(static_cast<std::size_t>(height), 0);
   row_hi_.assign(static_cast<std::size_t>(height), 0);
@@ -1363,26 +1365,109 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
       if (inside >= p_.occluded_fraction * ns) X.alive = false;
     }
   }
-  const int lcap = static_cast<int>(lines_.size());
   for (int i = 0; i < n_cands_; ++i) {
-    const Cand& X = cands_[i];
+    Cand& X = cands_[i];
+    X.keep = 0;
+    if (!X.alive) continue;
     // A line under a pixel wide needs more length to stand out from chance alignments of speckle.
     const double min_len = X.wexp < 1.0 ? p_.thin_line_length_factor * p_.min_line_px : p_.min_line_px;
-    if (!X.alive || X.s1 - X.s0 < min_len) continue;
+    const double len = X.s1 - X.s0;
+    if (len < min_len && (p_.min_collinear_px <= 0 || len < p_.min_collinear_px)) continue;
+    if (len < min_len) {
+      // A short piece narrower than the visibility limit at both ends is too faint to count on.
+      double w0 = 0, w1 = 0;
+      projected_line_width(cam, X.s0 * X.tx + X.c * X.nx, X.s0 * X.ty + X.c * X.ny, X.tx, X.ty, p_.line_width_mm, &w0);
+      projected_line_width(cam, X.s1 * X.tx + X.c * X.nx, X.s1 * X.ty + X.c * X.ny, X.tx, X.ty, p_.line_width_mm, &w1);
+      if (std::max(w0, w1) < p_.thin_min_width_px) continue;
+    }
+    bool ringlike = false;
     if (X.thin == X.pieces) {
       // Made of thin runs alone: far away, where the centre circle's ring looks flat in the image too.
       // Shorter on the ground than the ring's outer diameter, it may be a piece of it.
       double gx0, gy0, gx1, gy1;
       const double dmin = p_.thin_min_ground_factor * 2 * (p_.circle_radius_mm + 0.5 * p_.line_width_mm);
-      if (!ground(cam, X.s0 * X.tx + X.c * X.nx, X.s0 * X.ty + X.c * X.ny, &gx0, &gy0) ||
-          !ground(cam, X.s1 * X.tx + X.c * X.nx, X.s1 * X.ty + X.c * X.ny, &gx1, &gy1) ||
-          len2(gx1 - gx0, gy1 - gy0) < dmin)
-        continue;
+      ringlike = !ground(cam, X.s0 * X.tx + X.c * X.nx, X.s0 * X.ty + X.c * X.ny, &gx0, &gy0) ||
+                 !ground(cam, X.s1 * X.tx + X.c * X.nx, X.s1 * X.ty + X.c * X.ny, &gx1, &gy1) ||
+                 len2(gx1 - gx0, gy1 - gy0) < dmin;
     }
+    // A possible ring piece is kept only as the continuation of a line (no field line is tangent to the
+    // ring, so a ring piece is never collinear with one), never alone nor as a corner's arm.
+    X.keep = ringlike ? 4 : len >= min_len ? 1 : 2;
+  }
+  // A short line is kept when it continues a line long enough alone: on its centre line (both ends
+  // within the merge tolerance), in its direction. It is a piece of that line seen past an occluder (a
+  // robot's legs) that the merge could not bridge; speckle lined up with a real line by chance is rare.
+  const double cos_merge = std::cos(p_.merge_angle_deg * kPi / 180.0);
+  for (int i = 0; i < n_cands_; ++i) {
+    Cand& X = cands_[i];
+    if (X.keep != 2 && X.keep != 4) continue;
+    const bool ringlike = X.keep == 4;
+    X.keep = 0;
+    const double ex[2] = {X.s0 * X.tx + X.c * X.nx, X.s1 * X.tx + X.c * X.nx};
+    const double ey[2] = {X.s0 * X.ty + X.c * X.ny, X.s1 * X.ty + X.c * X.ny};
+    for (int j = 0; j < n_cands_; ++j) {
+      const Cand& Y = cands_[j];
+      if (Y.keep != 1 || std::fabs(X.tx * Y.tx + X.ty * Y.ty) < cos_merge) continue;
+      const double tol = std::max(p_.line_merge_offset_px, 0.5 * std::max(X.wexp, Y.wexp));
+      if (std::fabs(Y.nx * ex[0] + Y.ny * ey[0] - Y.c) <= tol && std::fabs(Y.nx * ex[1] + Y.ny * ey[1] - Y.c) <= tol) {
+        X.keep = 3;
+        X.parent = j;
+        break;
+      }
+    }
+    if (X.keep == 0 && !ringlike && p_.short_corner_lines != 0) {
+      // ...or when it makes a field corner with one (an L's or T's short arm, cut by the image edge or
+      // seen end-on): a right angle on the ground, the centre lines meeting at an end of at least one of
+      // them and within reach of the other, on white.
+      double gx0, gy0, gx1, gy1;
+      if (!ground(cam, ex[0], ey[0], &gx0, &gy0) || !ground(cam, ex[1], ey[1], &gx1, &gy1)) continue;
+      const double ang_tol = p_.corner_ground_angle_tol_deg * kDeg;
+      for (int j = 0; j < n_cands_ && X.keep == 0; ++j) {
+        const Cand& Y = cands_[j];
+        if (Y.keep != 1) continue;
+        const double fx[2] = {Y.s0 * Y.tx + Y.c * Y.nx, Y.s1 * Y.tx + Y.c * Y.nx};
+        const double fy[2] = {Y.s0 * Y.ty + Y.c * Y.ny, Y.s1 * Y.ty + Y.c * Y.ny};
+        double hx0, hy0, hx1, hy1;
+        if (!ground(cam, fx[0], fy[0], &hx0, &hy0) || !ground(cam, fx[1], fy[1], &hx1, &hy1)) continue;
+        const double ga = std::fabs(angle_between(gx1 - gx0, gy1 - gy0, hx1 - hx0, hy1 - hy0));
+        if (std::fabs(ga - kPi / 2) > ang_tol) continue;
+        // Where the other's centre line crosses each, along its own axis.
+        const double den = X.tx * Y.ty - X.ty * Y.tx;
+        if (std::fabs(den) < 0.1) continue;
+        // Intersection p with nX . p = cX and nY . p = cY.
+        const double det = X.nx * Y.ny - X.ny * Y.nx;
+        const double px = (X.c * Y.ny - Y.c * X.ny) / det, py = (X.nx * Y.c - Y.nx * X.c) / det;
+        if (px < -0.5 || py < -0.5 || px > width_ - 0.5 || py > height_ - 0.5) continue;
+        const double sin_img = std::fabs(den);
+        auto where = [&](const Cand& L, const Cand& O) {
+          const double t = px * L.tx + py * L.ty;
+          const double over = std::max(p_.corner_end_px, L.wexp + 1.0);
+          const double shortd = over + 2.0 * O.wexp / std::max(sin_img, 0.25) + 2.0;
+          if (t < L.s0 - shortd || t > L.s1 + shortd) return -1;
+          return t <= L.s0 + over || t >= L.s1 - over ? 0 : 1;
+        };
+        const int wx = where(X, Y), wy = where(Y, X);
+        if (wx < 0 || wy < 0 || (wx == 1 && wy == 1)) continue;
+        bool white = false;
+        for (int dy = -1; dy <= 1 && !white; ++dy)
+          for (int dx = -1; dx <= 1 && !white; ++dx) white = code_at(px + dx, py + dy) == kWhite;
+        if (white) {
+          X.keep = 3;
+          X.parent = j;
+        }
+      }
+    }
+  }
+  const int lcap = static_cast<int>(lines_.size());
+  for (int i = 0; i < n_cands_; ++i) {
+    const Cand& X = cands_[i];
+    if (X.keep != 1 && X.keep != 3) continue;
     if (n_lines_ >= lcap) {
       stats_.overflow_lines = true;
       break;
     }
+    lid_[n_lines_] = i;
+    lparent_[n_lines_] = X.keep == 3 ? X.parent : -1;
     LinePercept& L = lines_[n_lines_++];
     const double e[2][2] = {{X.s0 * X.tx + X.c * X.nx, X.s0 * X.ty + X.c * X.ny},
                             {X.s1 * X.tx + X.c * X.nx, X.s1 * X.ty + X.c * X.ny}};
@@ -1968,7 +2053,11 @@ void LineDetector::find_circle(const Camera& cam) {
         ring = on >= ns / 2;
       }
     }
-    if (!ring) lines_[keep++] = L;
+    if (!ring) {
+      lid_[keep] = lid_[i];
+      lparent_[keep] = lparent_[i];
+      lines_[keep++] = L;
+    }
   }
   n_lines_ = keep;
 }
@@ -2108,7 +2197,28 @@ void LineDetector::drop_ring_pieces(const Camera& cam) {
     if (ring_piece(cam, lines_[i])) ring |= std::uint64_t{1} << i;
   int keep = 0;
   for (int i = 0; i < n_lines_; ++i)
-    if (i >= 64 || !(ring >> i & 1)) lines_[keep++] = lines_[i];
+    if (i >= 64 || !(ring >> i & 1)) {
+      lid_[keep] = lid_[i];
+      lparent_[keep] = lparent_[i];
+      lines_[keep++] = lines_[i];
+    }
+  n_lines_ = keep;
+  drop_orphans();
+}
+
+void LineDetector::drop_orphans() {
+  // A short piece was kept as the continuation (or corner arm) of a longer line: when that line turns
+  // out to be no field line (a piece of the centre circle), the piece goes with it.
+  int keep = 0;
+  for (int i = 0; i < n_lines_; ++i) {
+    bool ok = lparent_[i] < 0;
+    for (int j = 0; j < n_lines_ && !ok; ++j) ok = lid_[j] == lparent_[i];
+    if (ok) {
+      lid_[keep] = lid_[i];
+      lparent_[keep] = lparent_[i];
+      lines_[keep++] = lines_[i];
+    }
+  }
   n_lines_ = keep;
 }
 

@@ -47,6 +47,9 @@ struct LineParams {
   int green_run_px = 3;              // green pixels in a row that make carpet
   double min_line_px = 12.0;         // shorter lines are too short to tell from speckle
   double thin_line_length_factor = 2.0;  // ...and lines under a pixel wide shorter than this times that
+  double min_collinear_px = 8.0;     // a shorter line continuing a longer one (collinear, across an occluder)
+                                     //   is kept down to this; 0: never
+  int short_corner_lines = 1;        // ...and so is one making a field corner with a longer one; 0: never
   // Merging collinear line candidates (pieces broken by crossings or noise).
   double line_merge_offset_px = 1.0;    // ends within max(this, half a line width) of the joint line
   double line_merge_gap_widths = 3.0;   // a gap of up to this many line widths (+ 4 px) is bridged...
@@ -231,6 +234,9 @@ class LineDetector {
     float green[2];
     int pieces, thin;      // border pairs and thin-line runs merged into it
     bool alive;
+    std::uint8_t keep;     // reported: 0 no, 1 long enough alone, 2 short or 4 ring-like (kept as 3 when
+                           //   continuing a 1)
+    int parent;            // for a 3: the candidate it continues
   };
   struct Chain {             // ridge samples linked across scanlines
     int n, head, tail;       // samples, first and last (a list through tnext_)
@@ -273,6 +279,8 @@ class LineDetector {
   ImageView cm_;
   LineClasses cls_;
   std::vector<LinePercept> lines_;
+  std::vector<int> lid_;              // per line: the candidate it came from
+  std::vector<int> lparent_;          // per line: the candidate it was kept for (a short piece), -1
   std::vector<CornerPercept> corners_;
   std::vector<std::int16_t> row_lo_, row_hi_;
   std::vector<double> pgeo_;          // per piece: ground (x, y) of both ends
@@ -308,6 +316,7 @@ class LineDetector {
   bool ring_piece(const Camera& cam, const LinePercept& L) const;
   bool on_other_line(const LinePercept& self, double u, double v) const;
   void drop_ring_pieces(const Camera& cam);
+  void drop_orphans();  // short lines kept for a line that was since dropped
   std::uint8_t code_at(double u, double v) const {
     const int x = static_cast<int>(u + 1.5) - 1, y = static_cast<int>(v + 1.5) - 1;  // round half up, >= -1
     if (u < -1.5 || v < -1.5 || x > width_ || y > height_) return 0;
