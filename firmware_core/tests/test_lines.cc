@@ -495,3 +495,82 @@ TEST(Lines, ARobotsShadedWhiteIsNotThePaintsBrightness) {
   EXPECT_GT(det.stats().thin_contrast, 3 * dim);
   EXPECT_EQ(far_lines(det), 1);
 }
+
+TEST(Lines, AShortPieceContinuingALineIsKeptAloneItIsNot) {
+  // A line seen on both sides of a red occluder (the ball): the piece beyond it is 10 px long, under
+  // min_line_px, and the red gap cannot be merged across. It continues a line seen, so it is kept; the
+  // same piece with nothing to continue is dropped (too short to tell from speckle).
+  const cmdash::Camera cam = ers7(220, 0.5, 0.15);
+  const auto base = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
+  auto paint = [&](std::vector<std::uint8_t>& m, int u0, int u1, std::uint8_t c) {
+    for (int u = u0; u <= u1; ++u) {
+      const int vl = row_of_line(cam, 500, u);
+      ASSERT_GE(vl, 12);
+      for (int v = vl - 10; v <= vl + 10 && v < kH; ++v)
+        if (m[static_cast<std::size_t>(v) * kW + u] == kWhite) m[static_cast<std::size_t>(v) * kW + u] = c;
+    }
+  };
+  auto m = base;
+  paint(m, 130, 169, kRed);
+  paint(m, 180, kW - 1, kGreen);  // the line ends 10 px past the occluder
+  auto short_piece = [](const cmdash::LineDetector& d) {
+    int n = 0;
+    for (int k = 0; k < d.num_lines(); ++k) {
+      const cmdash::LinePercept& L = d.lines()[k];
+      const double lo = std::min(L.image[0][0], L.image[1][0]), hi = std::max(L.image[0][0], L.image[1][0]);
+      n += lo > 165 && hi < 185;
+    }
+    return n;
+  };
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(short_piece(det), 1);
+  for (int k = 0; k < det.num_lines(); ++k)
+    EXPECT_LT(image_dist_to_ground_line(cam, det.lines()[k].image[0], 500, -1000, 500, 1000), 0.5);
+  cmdash::LineParams off;
+  off.min_collinear_px = 0;
+  cmdash::LineDetector never(off);
+  ASSERT_TRUE(never.init(kW, kH));
+  ASSERT_EQ(never.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(short_piece(never), 0);
+  // Alone: the long part is carpet.
+  auto alone = m;
+  paint(alone, 0, 129, kGreen);
+  ASSERT_EQ(det.detect(view(alone), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(det.num_lines(), 0);
+}
+
+TEST(Lines, AShortArmOfACornerIsKept) {
+  // An L whose arm towards the robot is short in the image (about 10 px, under min_line_px): it makes a
+  // right angle on the ground with a line seen, at the end of both, so it is kept with its corner.
+  const cmdash::Camera cam = ers7(230, 0.55, 0.2);
+  double uc, vc;
+  const double C[3] = {600, 200, 0};
+  cam.project(C, &uc, &vc);
+  double xe = 600;
+  for (; xe > 300; xe -= 1) {
+    double u, v;
+    const double E[3] = {xe, 200, 0};
+    cam.project(E, &u, &v);
+    if (std::hypot(u - uc, v - vc) >= 10.5) break;
+  }
+  const auto m = render(cam, [xe](double x, double y) {
+    const bool w = seg_dist(x, y, 600, 200, 600, -1500) < 12.5 || seg_dist(x, y, 600, 200, xe, 200) < 12.5;
+    return x > 630 || y > 230 ? kGreen : (w ? kWhite : kGreen);
+  });
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  ASSERT_EQ(det.num_lines(), 2);
+  ASSERT_EQ(det.num_corners(), 1);
+  EXPECT_EQ(det.corners()[0].type, 'L');
+  EXPECT_LT(std::hypot(det.corners()[0].image[0] - uc, det.corners()[0].image[1] - vc), 2.0);
+  cmdash::LineParams off;
+  off.short_corner_lines = 0;
+  cmdash::LineDetector never(off);
+  ASSERT_TRUE(never.init(kW, kH));
+  ASSERT_EQ(never.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(never.num_lines(), 1);
+  EXPECT_EQ(never.num_corners(), 0);
+}
