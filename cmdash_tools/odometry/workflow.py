@@ -49,28 +49,15 @@ def params_from_fit(fit: OdometryFit, fallback: np.ndarray, tick_dt: float | Non
     """
     p = np.array(fallback, np.float64)
     filled = {}
-    for d, name in MAX_NAMES.items():
-        e = fit.max_speed[d]
+    entries = [(f"max_speed.{d}", fit.max_speed[d], name) for d, name in MAX_NAMES.items()]
+    entries += [(f"scale.{a}", fit.scale[a], name) for a, name in SCALE_NAMES.items()]
+    entries += [("strafe_turn", fit.strafe_turn, "strafe_turn")]
+    entries += [(f"accel.{a}", fit.accel[a], name) for a, name in ACCEL_NAMES.items()]
+    for quantity, e, name in entries:
         if e.ok:
             p[INDEX[name]] = e.value
         else:
-            filled[f"max_speed.{d}"] = "fallback"
-    for a, name in SCALE_NAMES.items():
-        e = fit.scale[a]
-        if e.ok:
-            p[INDEX[name]] = e.value
-        else:
-            filled[f"scale.{a}"] = "fallback"
-    if fit.strafe_turn.ok:
-        p[INDEX["strafe_turn"]] = fit.strafe_turn.value
-    else:
-        filled["strafe_turn"] = "fallback"
-    for a, name in ACCEL_NAMES.items():
-        e = fit.accel[a]
-        if e.ok:
-            p[INDEX[name]] = e.value
-        else:
-            filled[f"accel.{a}"] = "fallback"
+            filled[quantity] = "fallback"
     if tick_dt is not None:
         p[INDEX["tick_dt"]] = float(tick_dt)
     return p, filled
