@@ -53,6 +53,8 @@ if(CMDASH_BUILD_BENCH)
   file(GLOB CMDASH_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cc)
   add_executable(cmdash_core_bench ${CMDASH_BENCH_SOURCES})
   target_link_libraries(cmdash_core_bench PRIVATE cmdash_core)
+  # The benchmark draws its class maps with the tests' ray caster (tests/raycast.h).
+  target_include_directories(cmdash_core_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   target_compile_options(cmdash_core_bench PRIVATE -Wall -Wextra)
 endif()
 

@@ -9,6 +9,7 @@
 
 #include "cmdash/robots.h"
 #include "cmdash/segmentation.h"
+#include "raycast.h"
 
 namespace {
 
@@ -69,30 +70,16 @@ struct Scene {
 
 // The class seen by the ray through pixel (u, v), and which robot (or -1).
 std::uint8_t cast(const Camera& c, const Scene& s, double u, double v, int* hit_robot) {
-  const double rc[3] = {(u - c.cx) / c.fx, (v - c.cy) / c.fy, 1.0};
-  double d[3];
-  for (int i = 0; i < 3; ++i) d[i] = c.T[i][0] * rc[0] + c.T[i][1] * rc[1] + c.T[i][2] * rc[2];
-  const double o[3] = {c.T[0][3], c.T[1][3], c.T[2][3]};
+  double o[3], d[3];
+  cmdash_testing::pixel_ray(c, u, v, o, d);
   double best = 1e30;
   std::uint8_t cls = BLACK;
   *hit_robot = -1;
   for (std::size_t k = 0; k < s.robots.size(); ++k) {
     const Box& b = s.robots[k];
     const double lo[3] = {b.x - b.lx / 2, b.y - b.ly / 2, 0}, hi[3] = {b.x + b.lx / 2, b.y + b.ly / 2, b.h};
-    double t0 = 0, t1 = 1e30;
-    bool ok = true;
-    for (int a = 0; a < 3 && ok; ++a) {
-      if (std::fabs(d[a]) < 1e-12) {
-        ok = o[a] >= lo[a] && o[a] <= hi[a];
-        continue;
-      }
-      double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta);
-      t1 = std::min(t1, tb);
-      ok = t0 <= t1;
-    }
-    if (ok && t0 < best) {
+    double t0 = 0;
+    if (cmdash_testing::ray_box(o, d, lo, hi, &t0) && t0 < best) {
       best = t0;
       const double z = o[2] + t0 * d[2];
       // A uniform band across the middle of the body, white above and dark legs below.
