@@ -53,6 +53,8 @@ const Field kFields[] = {
     {"thin_line_length_factor", &cmdash::LineParams::thin_line_length_factor, nullptr},
     {"min_collinear_px", &cmdash::LineParams::min_collinear_px, nullptr},
     {"short_corner_lines", nullptr, &cmdash::LineParams::short_corner_lines},
+    {"short_occluded_lines", nullptr, &cmdash::LineParams::short_occluded_lines},
+    {"thin_ring_partner", nullptr, &cmdash::LineParams::thin_ring_partner},
     {"line_merge_offset_px", &cmdash::LineParams::line_merge_offset_px, nullptr},
     {"line_merge_gap_widths", &cmdash::LineParams::line_merge_gap_widths, nullptr},
     {"line_merge_gap_mm", &cmdash::LineParams::line_merge_gap_mm, nullptr},
@@ -234,6 +236,15 @@ void bind_lines(nb::module_& m) {
              return out;
            },
            "(u1, v1, u2, v2, kind) of each piece; kind 0 straight, 1 arc, 2 image edge or horizon, 3 too short")
+      .def("ridges",
+           [](const cmdash::LineDetector& d) {
+             const std::size_t w = static_cast<std::size_t>(d.width()), h = static_cast<std::size_t>(d.height());
+             auto* buf = new std::uint8_t[w * h];
+             std::memcpy(buf, d.ridge_map(), w * h);
+             nb::capsule owner(buf, [](void* p) noexcept { delete[] static_cast<std::uint8_t*>(p); });
+             return nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<2>>(buf, {h, w}, owner);
+           },
+           "H x W uint8: 1 where the last detect() found a thin-line ridge sample (0 everywhere without a frame)")
       .def("stats", [](const cmdash::LineDetector& d) {
         const cmdash::LineStats& s = d.stats();
         nb::dict e;

@@ -1142,6 +1142,62 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
   return true;
 }
 
+bool LineDetector::ring_partner(const Camera& cam, double gx, double gy) const {
+  // Whether a short, flat-looking thin piece at ground point (gx, gy) is shown to be part of the centre
+  // circle's ring: an arc traced nearby has it on its circle, or the ring's other half is where the camera
+  // puts it. Seen from afar the ring is a thin ellipse, its near and far halves two parallel thin curves;
+  // with the piece as the far half (centre R nearer along the ray) or the near half (R farther), the other
+  // half shows white or ridge samples at half of its judged points (in view, at least 0.5 px wide, not
+  // hidden; at least 4 of them). Without such evidence the piece is taken for the field line it looks like.
+  const double R = p_.circle_radius_mm;
+  // An arc of the ring traced nearby: the piece is on its circle (within half a radius).
+  for (int a = 0; a < n_arcs_; ++a)
+    if (std::fabs(len2(gx - arcs_[a].gx, gy - arcs_[a].gy) - R) < 0.5 * R) return true;
+  const double cxr = cam.T[0][3], cyr = cam.T[1][3];
+  double rx = gx - cxr, ry = gy - cyr;
+  const double rl = len2(rx, ry);
+  if (rl < 1e-6) return true;
+  rx /= rl;
+  ry /= rl;
+  for (int hyp = 0; hyp < 2; ++hyp) {
+    const double sgn = hyp == 0 ? -1.0 : 1.0;  // 0: the piece is the far half (centre nearer)
+    const double ox = gx + sgn * R * rx, oy = gy + sgn * R * ry;
+    int judged = 0, seen = 0;
+    for (int k = -4; k <= 4; ++k) {
+      // The other half: around the direction from the centre back towards the piece's opposite side.
+      const double a = std::atan2(sgn * ry, sgn * rx) + k * (kPi / 12);
+      const double px = ox + R * std::cos(a), py = oy + R * std::sin(a);
+      double u, v;
+      if (!project_ground(cam, px, py, &u, &v) || u < 0.5 || v < 0.5 || u > width_ - 1.5 || v > height_ - 1.5)
+        continue;
+      {
+        // Too thin there to be seen (the visibility limit): not judged.
+        const double h = 0.5 * p_.line_width_mm;
+        double u1, v1, u2, v2;
+        if (!project_ground(cam, ox + (R - h) * std::cos(a), oy + (R - h) * std::sin(a), &u1, &v1) ||
+            !project_ground(cam, ox + (R + h) * std::cos(a), oy + (R + h) * std::sin(a), &u2, &v2) ||
+            len2(u2 - u1, v2 - v1) < p_.thin_min_width_px)
+          continue;
+      }
+      const int xi = static_cast<int>(std::lround(u)), yi = static_cast<int>(std::lround(v));
+      bool white = false, other = false;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int xx = xi + dx, yy = yi + dy;
+          if (xx < 0 || yy < 0 || xx >= width_ || yy >= height_) continue;
+          const std::uint8_t c = code_at(xx, yy);
+          white = white || c == kWhite || ridge_[static_cast<std::size_t>(yy) * width_ + xx] != 0;
+          other = other || c == kOther || c == kVoid;
+        }
+      if (other && !white) continue;  // hidden: not judged
+      ++judged;
+      seen += white;
+    }
+    if (judged >= 4 && 2 * seen >= judged) return true;
+  }
+  return false;
+}
+
 void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int n_occluders) {
   // Best pairs first; a border takes part in several pairs only over distinct stretches (a T's bar).
   std::sort(pairs_.begin(), pairs_.begin() + n_pairs_, [](const Pair& x, const Pair& y) { return x.score < y.score; });
@@ -1388,7 +1444,8 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
       const double dmin = p_.thin_min_ground_factor * 2 * (p_.circle_radius_mm + 0.5 * p_.line_width_mm);
       ringlike = !ground(cam, X.s0 * X.tx + X.c * X.nx, X.s0 * X.ty + X.c * X.ny, &gx0, &gy0) ||
                  !ground(cam, X.s1 * X.tx + X.c * X.nx, X.s1 * X.ty + X.c * X.ny, &gx1, &gy1) ||
-                 len2(gx1 - gx0, gy1 - gy0) < dmin;
+                 (len2(gx1 - gx0, gy1 - gy0) < dmin &&
+                  (p_.thin_ring_partner == 0 || ring_partner(cam, 0.5 * (gx0 + gx1), 0.5 * (gy0 + gy1))));
     }
     // A possible ring piece is kept only as the continuation of a line (no field line is tangent to the
     // ring, so a ring piece is never collinear with one), never alone nor as a corner's arm.
@@ -1455,6 +1512,34 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
           X.keep = 3;
           X.parent = j;
         }
+      }
+    }
+    if (X.keep == 0 && !ringlike && p_.short_occluded_lines != 0 && X.thin < X.pieces) {
+      // ...or when a line the border pairs saw ends at a robot the robot stage found: it comes out from
+      // under the robot's box (one end in it, the other out), or just past one end, on its centre line, a
+      // pixel of the robot (neither white, carpet nor void) in its box. The line goes on under the robot;
+      // its visible stub is what there is. Without the robots' boxes no stub is kept for this.
+      const double reach = std::max(3.0, X.wexp + 1.0);
+      for (int e = 0; e < 2 && X.keep == 0; ++e) {
+        const double sgn = e == 0 ? -1.0 : 1.0;
+        int hit = 0;
+        for (int q = 0; q < n_occluders && hit == 0; ++q) {
+          // The stub comes out from under the robot: this end in its box, the other out of it.
+          const ImageBox& B = occluders[q];
+          auto in = [&](double x, double y) { return x >= B.u0 - 1.0 && x <= B.u1 + 1.0 && y >= B.v0 - 1.0 && y <= B.v1 + 1.0; };
+          hit = in(ex[e], ey[e]) && !in(ex[1 - e], ey[1 - e]);
+        }
+        for (double r = 1.0; r <= reach && hit == 0; r += 1.0) {
+          const double px = ex[e] + sgn * r * X.tx, py = ey[e] + sgn * r * X.ty;
+          if (code_at(px, py) != kOther) continue;
+          bool boxed = false;
+          for (int q = 0; q < n_occluders && !boxed; ++q) {
+            const ImageBox& B = occluders[q];
+            boxed = px >= B.u0 - 1.0 && px <= B.u1 + 1.0 && py >= B.v0 - 1.0 && py <= B.v1 + 1.0;
+          }
+          hit = boxed;
+        }
+        if (hit) X.keep = 3, X.parent = -1;
       }
     }
   }

@@ -328,8 +328,10 @@ namespace {
 
 // A Y plane: carpet 80 plus 90 times each pixel's covered fraction (5 x 5 samples) of the 25 mm strips
 // x = xs[i] on the ground, plus Gaussian noise; dark above the horizon.
-std::vector<std::uint8_t> render_y(const cmdash::Camera& cam, const std::vector<double>& xs, double noise,
-                                   unsigned seed) {
+// Y of a frame: carpet 80, paint 170 where `paint(x, y)` holds on the ground, mixed by a 5 x 5 supersample,
+// plus Gaussian noise; 20 above the horizon.
+std::vector<std::uint8_t> render_y_fn(const cmdash::Camera& cam, const std::function<bool(double, double)>& paint,
+                                      double noise, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> n01(0.0, 1.0);
   std::vector<std::uint8_t> y(static_cast<std::size_t>(kW) * kH, 20);
@@ -341,13 +343,26 @@ std::vector<std::uint8_t> render_y(const cmdash::Camera& cam, const std::vector<
           double gx, gy;
           if (!cam.ground_point(u - 0.4 + 0.2 * a, v - 0.4 + 0.2 * b, &gx, &gy)) continue;
           ++seen;
-          for (const double x : xs) on += std::fabs(gx - x) < 12.5;
+          on += paint(gx, gy);
         }
       if (seen < 25) continue;
       const double val = 80 + 90.0 * on / 25 + noise * n01(rng);
       y[static_cast<std::size_t>(v) * kW + u] = static_cast<std::uint8_t>(std::clamp(val, 0.0, 255.0));
     }
   return y;
+}
+
+// The same for lines x = const across the field.
+std::vector<std::uint8_t> render_y(const cmdash::Camera& cam, const std::vector<double>& xs, double noise,
+                                   unsigned seed) {
+  return render_y_fn(
+      cam,
+      [&xs](double gx, double) {
+        for (const double x : xs)
+          if (std::fabs(gx - x) < 12.5) return true;
+        return false;
+      },
+      noise, seed);
 }
 
 }  // namespace
@@ -573,4 +588,85 @@ TEST(Lines, AShortArmOfACornerIsKept) {
   ASSERT_EQ(never.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
   EXPECT_EQ(never.num_lines(), 1);
   EXPECT_EQ(never.num_corners(), 0);
+}
+
+TEST(Lines, AStubComingOutFromUnderARobotIsKept) {
+  // A line's visible stub, about 10 px (under min_line_px), from the edge of a robot's box: with the box
+  // the robot stage gave, the line goes on under the robot and the stub is kept; without it, or with the
+  // rule off, a piece that short is dropped as it would be anywhere.
+  const cmdash::Camera cam = ers7(220, 0.5, 0.15);
+  auto m = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
+  auto clear = [&](int u0, int u1, std::uint8_t c) {
+    for (int u = u0; u <= u1; ++u) {
+      const int vl = row_of_line(cam, 500, u);
+      ASSERT_GE(vl, 12);
+      for (int v = vl - 10; v <= vl + 10 && v < kH; ++v)
+        if (m[static_cast<std::size_t>(v) * kW + u] == kWhite) m[static_cast<std::size_t>(v) * kW + u] = c;
+    }
+  };
+  clear(0, 129, kGreen);  // the line starts at u = 130...
+  clear(130, 169, kRed);  // ...under a robot's uniform, and is seen from u = 170 to 180
+  clear(181, kW - 1, kGreen);
+  const int vr = row_of_line(cam, 500, 150);
+  const cmdash::ImageBox box{125, vr - 30, 171, vr + 12};
+  auto stubs = [](const cmdash::LineDetector& d) {
+    int n = 0;
+    for (int k = 0; k < d.num_lines(); ++k) {
+      const cmdash::LinePercept& L = d.lines()[k];
+      const double lo = std::min(L.image[0][0], L.image[1][0]), hi = std::max(L.image[0][0], L.image[1][0]);
+      n += lo > 165 && hi < 185;
+    }
+    return n;
+  };
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1), cmdash::LineStatus::Ok);
+  ASSERT_EQ(det.num_lines(), 1);
+  EXPECT_EQ(stubs(det), 1);
+  EXPECT_LT(image_dist_to_ground_line(cam, det.lines()[0].image[0], 500, -1000, 500, 1000), 0.5);
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(det.num_lines(), 0);
+  cmdash::LineParams off;
+  off.short_occluded_lines = 0;
+  cmdash::LineDetector never(off);
+  ASSERT_TRUE(never.init(kW, kH));
+  ASSERT_EQ(never.detect(view(m), kClasses, cam, &box, 1), cmdash::LineStatus::Ok);
+  EXPECT_EQ(never.num_lines(), 0);
+  // Carpet where the robot was, and a box the stub lies wholly inside (both ends in it): nothing explains
+  // where it ends.
+  clear(130, 169, kGreen);
+  for (auto& c : m)
+    if (c == kRed) c = kGreen;
+  const cmdash::ImageBox around{125, 0, kW - 1, kH - 1};
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &around, 1), cmdash::LineStatus::Ok);
+  EXPECT_EQ(stubs(det), 0);
+}
+
+TEST(Lines, AShortFarThinLineWithoutTheRestOfARingIsALine) {
+  // Far away a short thin line (300 mm of paint, under a pixel wide) looks like a flattened half of the
+  // centre circle's ring. With no arc and no other half of a ring where the camera would put it, it is
+  // the line it looks like; with the partner check off, every short thin-only line is dropped.
+  const cmdash::Camera cam = ers7(230, 0.35, 0.0);
+  const double xl = 1500;
+  auto piece = [xl](double x, double y) { return std::fabs(x - xl) < 12.5 && std::fabs(y) < 150; };
+  cmdash::LineParams p;
+  p.thin_line_length_factor = 1.0;  // the piece is ~20 px long: over min_line_px, under twice it
+  cmdash::LineDetector det(p);
+  ASSERT_TRUE(det.init(kW, kH));
+  // The frame needs white in the class map for the paint's brightness: a wide line nearer.
+  auto m2 = render(cam, [](double x, double) { return std::fabs(x - 600) < 12.5 ? kWhite : kGreen; });
+  auto alone2 = render_y_fn(cam, [&](double x, double y) { return piece(x, y) || std::fabs(x - 600) < 12.5; }, 2.0, 3);
+  const cmdash::ImageView a2 = cmdash::make_view(alone2.data(), kW, kH, 1);
+  auto far_lines = [](const cmdash::LineDetector& d) {
+    int n = 0;
+    for (int k = 0; k < d.num_lines(); ++k) n += d.lines()[k].robot[0][0] > 1200;
+    return n;
+  };
+  ASSERT_EQ(det.detect(view(m2), kClasses, cam, nullptr, 0, &a2), cmdash::LineStatus::Ok);
+  EXPECT_EQ(far_lines(det), 1);
+  p.thin_ring_partner = 0;
+  cmdash::LineDetector always(p);
+  ASSERT_TRUE(always.init(kW, kH));
+  ASSERT_EQ(always.detect(view(m2), kClasses, cam, nullptr, 0, &a2), cmdash::LineStatus::Ok);
+  EXPECT_EQ(far_lines(always), 0);
 }

@@ -50,6 +50,7 @@ struct LineParams {
   double min_collinear_px = 8.0;     // a shorter line continuing a longer one (collinear, across an occluder)
                                      //   is kept down to this; 0: never
   int short_corner_lines = 1;        // ...and so is one making a field corner with a longer one; 0: never
+  int short_occluded_lines = 1;      // ...and one that ends at something standing on it (robot, ball); 0: never
   // Merging collinear line candidates (pieces broken by crossings or noise).
   double line_merge_offset_px = 1.0;    // ends within max(this, half a line width) of the joint line
   double line_merge_gap_widths = 3.0;   // a gap of up to this many line widths (+ 4 px) is bridged...
@@ -84,6 +85,7 @@ struct LineParams {
   double thin_excess_hi = 2.2;        //   [lo, hi]
   double thin_max_rms_px = 0.45;      // a chain's straightness
   int thin_min_samples = 8;           // ridge samples in a chain
+  int thin_ring_partner = 1;          // a short thin-only line is a ring piece only if the ring's other half is seen
   double thin_min_ground_factor = 1.0;  // a line of thin runs alone this much shorter on the ground than the
                                         //   circle's outer diameter may be a flattened piece of the ring
   // Capacities (overflow is reported in LineStats, never a crash).
@@ -193,6 +195,8 @@ class LineDetector {
                                  const BorderSegment* borders, int n, const ImageBox* occluders = nullptr,
                                  int n_occluders = 0);
 
+  int width() const { return width_; }
+  int height() const { return height_; }
   int num_lines() const { return n_lines_; }
   const LinePercept* lines() const { return lines_.data(); }
   int num_corners() const { return n_corners_; }
@@ -204,6 +208,9 @@ class LineDetector {
   // (u1, v1, u2, v2, kind) with kind 0 straight, 1 curved (arc), 2 along the image edge or horizon.
   int num_pieces() const { return n_pieces_; }
   void piece(int i, float out[5]) const;
+  // For drawing and tests: per pixel (row-major, width x height), 1 where the last detect() found a
+  // thin-line ridge sample (step 6; all 0 without a frame).
+  const std::uint8_t* ridge_map() const { return ridge_.data(); }
 
   // Internal records (public so the implementation's helpers can name them; not part of the API).
   struct Point {
@@ -303,6 +310,7 @@ class LineDetector {
   void find_arcs(int ci, int first_piece, const Camera& cam);
   void pair_pieces(const Camera& cam);
   void thin_candidates(const Camera& cam, const ImageBox* occluders, int n_occluders);
+  bool ring_partner(const Camera& cam, double gx, double gy) const;
   bool thin_segment(const Camera& cam, double C, const float* q, int n, int scan, int ccap);
   bool ridge_near(double u, double v) const;
   void build_lines(const Camera& cam, const ImageBox* occluders, int n_occluders);
