@@ -2135,7 +2135,12 @@ void LineDetector::find_circle(const Camera& cam) {
                                           cam.T[0][3], cam.T[1][3], cam.T[2][3], cam.fy);
           on += std::fabs(d - R) < sgm + 0.5 * p_.line_width_mm;
         }
-        ring = on >= ns / 2;
+        // A line through the centre is the halfway line; any other line on the ring for a few of its
+        // samples is a ring piece merged with a line beyond it (no other field line comes near the ring).
+        const double gdx = L.robot[1][0] - L.robot[0][0], gdy = L.robot[1][1] - L.robot[0][1];
+        const double gl = std::max(len2(gdx, gdy), 1e-9);
+        const double off = std::fabs((bx - L.robot[0][0]) * gdy - (by - L.robot[0][1]) * gdx) / gl;
+        ring = on >= ns / 2 || (off > 0.5 * R && on >= 3);
       }
     }
     if (!ring) {
