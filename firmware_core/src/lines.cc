@@ -1869,6 +1869,18 @@ void LineDetector::find_circle(const Camera& cam) {
     const double rb = A.inner ? R - hw : R + hw;
     add_hyp(mx + ux / ul * rb, my + uy / ul * rb);
   }
+  // ...and from every line short enough on the ground to be a flattened piece of the ring (far away
+  // the ring's halves look straight and no arc is traced): the centre a radius to either side of it.
+  for (int i = 0; i < n_lines_; ++i) {
+    const LinePercept& L = lines_[i];
+    if (!L.has_robot) continue;
+    const double dx = L.robot[1][0] - L.robot[0][0], dy = L.robot[1][1] - L.robot[0][1];
+    const double gl = len2(dx, dy);
+    if (gl < 1e-6 || gl > 2 * (R + hw)) continue;
+    const double mx = 0.5 * (L.robot[0][0] + L.robot[1][0]), my = 0.5 * (L.robot[0][1] + L.robot[1][1]);
+    add_hyp(mx - dy / gl * R, my + dx / gl * R);
+    add_hyp(mx + dy / gl * R, my - dx / gl * R);
+  }
   stats_.circle_hypotheses = nh;
   if (nh == 0) return;
   stats_.circle_stage = 1;

@@ -46,7 +46,7 @@ struct LineParams {
   double green_search_px = 3.0;      // how far beyond a border to look for green
   int green_run_px = 3;              // green pixels in a row that make carpet
   double min_line_px = 12.0;         // shorter lines are too short to tell from speckle
-  double thin_line_length_factor = 2.0;  // ...and lines under a pixel wide shorter than this times that
+  double thin_line_length_factor = 1.0;  // ...and lines under a pixel wide shorter than this times that
   double min_collinear_px = 8.0;     // a shorter line continuing a longer one (collinear, across an occluder)
                                      //   is kept down to this; 0: never
   int short_corner_lines = 1;        // ...and so is one making a field corner with a longer one; 0: never
