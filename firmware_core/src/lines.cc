@@ -1142,7 +1142,7 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
   return true;
 }
 
-bool LineDetector::ring_partner(const Camera& cam, double gx, double gy) const {
+bool LineDetector::ring_partner(const Camera& cam, double gx, double gy, const Cand& X) const {
   // Whether a short, flat-looking thin piece at ground point (gx, gy) is shown to be part of the centre
   // circle's ring: an arc traced nearby has it on its circle, or the ring's other half is where the camera
   // puts it. Seen from afar the ring is a thin ellipse, its near and far halves two parallel thin curves;
@@ -1190,6 +1190,8 @@ bool LineDetector::ring_partner(const Camera& cam, double gx, double gy) const {
           other = other || c == kOther || c == kVoid;
         }
       if (other && !white) continue;  // hidden: not judged
+      // White on the piece's own line, where it goes on, explains nothing.
+      if (std::fabs(X.nx * u + X.ny * v - X.c) < std::max(1.5, X.wexp + 1.0)) continue;
       ++judged;
       seen += white;
     }
@@ -1445,7 +1447,7 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
       ringlike = !ground(cam, X.s0 * X.tx + X.c * X.nx, X.s0 * X.ty + X.c * X.ny, &gx0, &gy0) ||
                  !ground(cam, X.s1 * X.tx + X.c * X.nx, X.s1 * X.ty + X.c * X.ny, &gx1, &gy1) ||
                  (len2(gx1 - gx0, gy1 - gy0) < dmin &&
-                  (p_.thin_ring_partner == 0 || ring_partner(cam, 0.5 * (gx0 + gx1), 0.5 * (gy0 + gy1))));
+                  (p_.thin_ring_partner == 0 || ring_partner(cam, 0.5 * (gx0 + gx1), 0.5 * (gy0 + gy1), X)));
     }
     // A possible ring piece is kept only as the continuation of a line (no field line is tangent to the
     // ring, so a ring piece is never collinear with one), never alone nor as a corner's arm.
