@@ -792,8 +792,8 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
   std::uint8_t* yrows = &tplane_[0];
   double sg = 0, sd = 0;
   long ng = 0, nd = 0;
-  int hist_all[256] = {0};
-  long nall = 0;
+  int hist_all[256] = {0}, hist_rob[256] = {0};
+  long nall = 0, nrob = 0;
   for (int v = 0; v < height_; ++v) {
     const std::uint8_t* cr = &code_[static_cast<std::size_t>(v + 1) * stride_ + 1];
     const std::uint8_t* yr = Y.row(v);
@@ -820,7 +820,11 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
           const ImageBox& B = occluders[q];
           on_robot = u >= B.u0 && u <= B.u1 && v >= B.v0 && v <= B.v1;
         }
-        if (on_robot) continue;
+        if (on_robot) {
+          ++hist_rob[yy];
+          ++nrob;
+          continue;
+        }
         ++hist_all[yy];
         ++nall;
       }
@@ -850,15 +854,18 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
       ++nl;
     }
   }
-  const bool from_lines = nl >= 8;
-  const int* hw = from_lines ? hline : hist_all;
-  const long nh = from_lines ? nl : nall;
+  // Last resort, when the ground shows no white but the robots': the brightest twentieth of theirs (the
+  // lit tops of their white parts; their shaded undersides are as dark as the carpet).
+  const int src = nl >= 8 ? 0 : nall >= 8 ? 1 : 2;
+  const int* hw = src == 0 ? hline : src == 1 ? hist_all : hist_rob;
+  const long nh = src == 0 ? nl : src == 1 ? nall : nrob;
   if (nh < 8 || ng < 8 || nd < 8) return;
   long acc = 0;
   int yw = 255;
+  const int frac = src == 0 ? 2 : src == 1 ? 10 : 20;
   for (int k = 255; k >= 0; --k) {
     acc += hw[k];
-    if ((from_lines ? 2 : 10) * acc >= nh) {
+    if (frac * acc >= nh) {
       yw = k;
       break;
     }

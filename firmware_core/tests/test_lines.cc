@@ -670,3 +670,38 @@ TEST(Lines, AShortFarThinLineWithoutTheRestOfARingIsALine) {
   ASSERT_EQ(always.detect(view(m2), kClasses, cam, nullptr, 0, &a2), cmdash::LineStatus::Ok);
   EXPECT_EQ(far_lines(always), 0);
 }
+
+TEST(Lines, WithNoWhiteButARobotsThePaintIsItsLitWhite) {
+  // No wide line and no white on the ground but a robot's: the paint's brightness is taken from the
+  // brightest twentieth of the robot's white (its lit top), not its shaded underside, and the far thin
+  // line is found. A robot all in shade gives no contrast to measure, and no thin line.
+  const cmdash::Camera cam = ers7(230, 0.5, 0.2, 0.03, 120);
+  auto m = render(cam, [](double, double) { return kGreen; });
+  auto y = render_y(cam, {1400}, 2.0, 5);
+  const cmdash::ImageBox box{20, 90, 80, 150};
+  auto paint_robot = [&](std::uint8_t top) {
+    for (int v = box.v0; v <= box.v1; ++v)
+      for (int u = box.u0; u <= box.u1; ++u) {
+        m[static_cast<std::size_t>(v) * kW + u] = kWhite;
+        y[static_cast<std::size_t>(v) * kW + u] = v < box.v0 + 8 ? top : 84;
+      }
+  };
+  auto far_lines = [&](const cmdash::LineDetector& d) {
+    int far = 0;
+    for (int i = 0; i < d.num_lines(); ++i) {
+      const cmdash::LinePercept& L = d.lines()[i];
+      far += std::fabs(L.robot[0][0] - 1400) < 100 && std::fabs(L.robot[1][0] - 1400) < 100;
+    }
+    return far;
+  };
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  paint_robot(170);
+  const cmdash::ImageView yv = cmdash::make_view(y.data(), kW, kH, 1);
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1, &yv), cmdash::LineStatus::Ok);
+  EXPECT_GT(det.stats().thin_contrast, 60);
+  EXPECT_EQ(far_lines(det), 1);
+  paint_robot(84);
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1, &yv), cmdash::LineStatus::Ok);
+  EXPECT_EQ(far_lines(det), 0);
+}
