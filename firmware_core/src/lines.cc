@@ -1086,12 +1086,31 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
     if (s0 > s1) std::swap(s0, s1);
     s0 -= 0.5;
     s1 += 0.5;
+    auto width_at = [&](double sa, double* wa) {
+      return projected_line_width(cam, sa * tx + cc * nx, sa * ty + cc * ny, tx, ty, p_.line_width_mm, wa) &&
+             *wa >= p_.thin_min_width_px;
+    };
+    double smid = tx * mx + ty * my;
     double w;
-    if (!projected_line_width(cam, mx, my, tx, ty, p_.line_width_mm, &w) || w < p_.thin_min_width_px) return true;
+    if (!width_at(smid, &w)) {
+      // The chain runs on past where the line gets too thin to count (its ridge may still show): keep the
+      // part from the end that is wide enough, up to where it is not.
+      double w0, w1;
+      const bool ok0 = width_at(s0, &w0), ok1 = width_at(s1, &w1);
+      if (ok0 == ok1) return true;  // neither end (or, oddly, both but not the middle)
+      double lo = ok0 ? s0 : s1, hi = smid;  // lo visible, hi not
+      for (int it = 0; it < 10; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        double wm;
+        (width_at(mid, &wm) ? lo : hi) = mid;
+      }
+      (ok0 ? s1 : s0) = lo;
+      smid = 0.5 * (s0 + s1);
+      if (!width_at(smid, &w)) return true;
+    }
     {
       // Where the line is projected under thin_min_width_px wide it is not seen reliably (the data
       // contract's visibility limit): the ends are clipped there.
-      const double smid = tx * mx + ty * my;
       for (int e = 0; e < 2; ++e) {
         double& se = e == 0 ? s0 : s1;
         double we;
