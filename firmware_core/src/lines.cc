@@ -1169,16 +1169,17 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
 }
 
 bool LineDetector::ring_partner(const Camera& cam, double gx, double gy, const Cand& X) const {
-  // Whether a short, flat-looking thin piece at ground point (gx, gy) is shown to be part of the centre
-  // circle's ring: an arc traced nearby has it on its circle, or the ring's other half is where the camera
-  // puts it. Seen from afar the ring is a thin ellipse, its near and far halves two parallel thin curves;
-  // with the piece as the far half (centre R nearer along the ray) or the near half (R farther), the other
-  // half shows white or ridge samples at half of its judged points (in view, at least 0.5 px wide, not
-  // hidden; at least 4 of them). Without such evidence the piece is taken for the field line it looks like.
+  // Whether a short, flat-looking thin piece X at ground point (gx, gy) is shown to be part of the centre
+  // circle's ring: an arc traced nearby has it on its fitted circle, or the ring's other half is where
+  // the camera puts it. Seen from afar the ring is a thin ellipse, its near and far halves two parallel
+  // thin curves; with the piece as the far half (centre R nearer along the ray) or the near half (R
+  // farther), the other half shows white or ridge samples at half of its judged points (in view, at least
+  // 0.5 px wide, not hidden, not on X's own line nor on another line; at least 4 of them). Without such
+  // evidence the piece is taken for the field line it looks like.
   const double R = p_.circle_radius_mm;
-  // An arc of the ring traced nearby: the piece is on its circle (within half a radius).
+  // An arc of the ring traced nearby: the piece is on its fitted circle (within a quarter radius).
   for (int a = 0; a < n_arcs_; ++a)
-    if (std::fabs(len2(gx - arcs_[a].gx, gy - arcs_[a].gy) - R) < 0.5 * R) return true;
+    if (std::fabs(len2(gx - arcs_[a].gx, gy - arcs_[a].gy) - arcs_[a].r) < 0.25 * R) return true;
   const double cxr = cam.T[0][3], cyr = cam.T[1][3];
   double rx = gx - cxr, ry = gy - cyr;
   const double rl = len2(rx, ry);
@@ -1216,8 +1217,17 @@ bool LineDetector::ring_partner(const Camera& cam, double gx, double gy, const C
           other = other || c == kOther || c == kVoid;
         }
       if (other && !white) continue;  // hidden: not judged
-      // White on the piece's own line, where it goes on, explains nothing.
+      // White on the piece's own line, where it goes on, or on another line explains nothing.
       if (std::fabs(X.nx * u + X.ny * v - X.c) < std::max(1.5, X.wexp + 1.0)) continue;
+      bool explained = false;
+      for (int j = 0; j < n_cands_ && !explained; ++j) {
+        const Cand& Y = cands_[j];
+        if (&Y == &X || !Y.alive) continue;
+        const double t = Y.tx * u + Y.ty * v;
+        explained = t > Y.s0 - 2.0 && t < Y.s1 + 2.0 &&
+                    std::fabs(Y.nx * u + Y.ny * v - Y.c) < std::max(1.5, 0.5 * Y.wexp + 1.0);
+      }
+      if (explained) continue;
       ++judged;
       seen += white;
     }
