@@ -1366,6 +1366,13 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
           s[k] = tx * ex[k] + ty * ey[k];
         }
         if (!near) continue;
+        {
+          // Pieces of one straight line run the same way: within merge_angle_deg, or what a 2 px error
+          // across the shorter one allows (a short piece's direction is uncertain).
+          const double lshort = std::max(std::min(X.s1 - X.s0, Y.s1 - Y.s0), 1.0);
+          const double amax = std::max(p_.merge_angle_deg * kDeg, std::atan(2.0 / lshort));
+          if (std::fabs(X.tx * Y.tx + X.ty * Y.ty) < std::cos(amax)) continue;
+        }
         const double xlo = std::min(s[0], s[1]), xhi = std::max(s[0], s[1]);
         const double ylo = std::min(s[2], s[3]), yhi = std::max(s[2], s[3]);
         const double gap = std::max(ylo - xhi, xlo - yhi);
