@@ -1367,11 +1367,10 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
         }
         if (!near) continue;
         {
-          // Pieces of one straight line run the same way: within merge_angle_deg, or what a 2 px error
-          // across the shorter one allows (a short piece's direction is uncertain).
-          const double lshort = std::max(std::min(X.s1 - X.s0, Y.s1 - Y.s0), 1.0);
-          const double amax = std::max(p_.merge_angle_deg * kDeg, std::atan(2.0 / lshort));
-          if (std::fabs(X.tx * Y.tx + X.ty * Y.ty) < std::cos(amax)) continue;
+          // A candidate shorter than the line is wide (a fragment of a junction, where borders of two
+          // lines meet) joins only a line it runs along; else it would turn the joint fit.
+          const Cand& S = X.s1 - X.s0 < Y.s1 - Y.s0 ? X : Y;
+          if (S.s1 - S.s0 < S.wexp && std::fabs(X.tx * Y.tx + X.ty * Y.ty) < std::cos(p_.merge_angle_deg * kDeg)) continue;
         }
         const double xlo = std::min(s[0], s[1]), xhi = std::max(s[0], s[1]);
         const double ylo = std::min(s[2], s[3]), yhi = std::max(s[2], s[3]);
@@ -1474,6 +1473,7 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
     const double min_len = X.wexp < 1.0 ? p_.thin_line_length_factor * p_.min_line_px : p_.min_line_px;
     const double len = X.s1 - X.s0;
     if (len < min_len && (p_.min_collinear_px <= 0 || len < p_.min_collinear_px)) continue;
+    if (len < X.wexp) continue;  // shorter than wide: a patch of white, not a piece of a line
     if (len < min_len) {
       // A short piece narrower than the visibility limit at both ends is too faint to count on.
       double w0 = 0, w1 = 0;
