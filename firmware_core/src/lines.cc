@@ -1456,6 +1456,9 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
       // Legs stand roughly upright in the image.
       const ImageBox& B = occluders[q];
       if (len > B.v1 - B.v0 + 1 || std::fabs(X.ty) < 0.8) continue;
+      // A leg stands in its robot's box (the box holds the feet): a line running on below it is none.
+      const double vlow = std::max(X.s0 * X.ty + X.c * X.ny, X.s1 * X.ty + X.c * X.ny);
+      if (vlow > B.v1 + std::max(3.0, X.wexp)) continue;
       int inside = 0;
       for (int k = 0; k < ns; ++k) {
         const double s = X.s0 + (k + 0.5) * len / ns;
