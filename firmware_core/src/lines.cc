@@ -1418,10 +1418,20 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
     if (!X.alive || X.pieces < 2) continue;
     const double len = X.s1 - X.s0;
     const int ns = std::max(4, std::min(48, static_cast<int>(len)));
-    const double hwid = 0.5 * std::max(X.width, 1.0);
+    // The line's half width along it: perspective changes it (a near line is many times wider at its
+    // near end), so the measured mean is scaled by the projected width at each end, interpolated.
+    double we[2] = {X.wexp, X.wexp};
+    for (int e = 0; e < 2; ++e) {
+      const double se = e == 0 ? X.s0 : X.s1;
+      double w;
+      if (projected_line_width(cam, se * X.tx + X.c * X.nx, se * X.ty + X.c * X.ny, X.tx, X.ty, p_.line_width_mm, &w))
+        we[e] = w;
+    }
+    const double wscale = X.width / std::max(X.wexp, 0.5);
     int green[2] = {0, 0}, judged[2] = {0, 0}, white = 0;
     for (int k = 0; k < ns; ++k) {
-      const double s = X.s0 + (k + 0.5) * len / ns;
+      const double f = (k + 0.5) / ns, s = X.s0 + f * len;
+      const double hwid = 0.5 * std::max(wscale * (we[0] + f * (we[1] - we[0])), 1.0);
       const double px = s * X.tx + X.c * X.nx, py = s * X.ty + X.c * X.ny;
       white += code_at(px, py) == kWhite || ridge_near(px, py);
       for (int side = 0; side < 2; ++side) {
