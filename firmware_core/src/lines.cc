@@ -1936,8 +1936,26 @@ void LineDetector::find_circle(const Camera& cam) {
     const double gl = len2(dx, dy);
     if (gl < 1e-6 || gl > 2 * (R + hw)) continue;
     const double mx = 0.5 * (L.robot[0][0] + L.robot[1][0]), my = 0.5 * (L.robot[0][1] + L.robot[1][1]);
-    add_hyp(mx - dy / gl * R, my + dx / gl * R);
-    add_hyp(mx + dy / gl * R, my - dx / gl * R);
+    for (const double sd : {1.0, -1.0}) {
+      const double ox = mx - sd * dy / gl * R, oy = my + sd * dx / gl * R;
+      // A quick look first (the full check is costly): the rest of such a ring, away from the line,
+      // shows white where it is in view.
+      const double a0 = std::atan2(my - oy, mx - ox);
+      int seen = 0, in_view = 0;
+      for (int k = 2; k <= 10; ++k) {
+        const double a = a0 + k * (kPi / 6);
+        double u, v;
+        if (!project_ground(cam, ox + R * std::cos(a), oy + R * std::sin(a), &u, &v) || u < 1 || v < 1 ||
+            u > width_ - 2 || v > height_ - 2)
+          continue;
+        ++in_view;
+        bool w = ridge_near(u, v);
+        for (int yy = -1; yy <= 1 && !w; ++yy)
+          for (int xx = -1; xx <= 1 && !w; ++xx) w = code_at(u + xx, v + yy) == kWhite;
+        seen += w;
+      }
+      if (in_view >= 3 && 2 * seen >= in_view) add_hyp(ox, oy);
+    }
   }
   stats_.circle_hypotheses = nh;
   if (nh == 0) return;
