@@ -22,6 +22,9 @@ add_library(cmdash_core STATIC ${CMDASH_SOURCES})
 target_include_directories(cmdash_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # Tables built at boot must be bit-identical to the ones Python writes: no fused multiply-add.
 target_compile_options(cmdash_core PUBLIC -ffp-contract=off)
+# Position-independent code for the Python module must not make every call between the core's own
+# functions an interposable (never inlined) one.
+target_compile_options(cmdash_core PRIVATE -fno-semantic-interposition)
 target_compile_options(cmdash_core PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 if(CMDASH_WERROR)
   target_compile_options(cmdash_core PRIVATE -Werror)
