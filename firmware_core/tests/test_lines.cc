@@ -409,6 +409,37 @@ int row_of_line(const cmdash::Camera& cam, double x0, int u) {
   }
   return -1;
 }
+
+// Repaint the white of the ground line x = x0 (10 rows either side of it) in columns u0..u1 with c.
+void repaint_line(std::vector<std::uint8_t>& m, const cmdash::Camera& cam, double x0, int u0, int u1,
+                  std::uint8_t c) {
+  for (int u = u0; u <= u1; ++u) {
+    const int vl = row_of_line(cam, x0, u);
+    ASSERT_GE(vl, 12);
+    for (int v = vl - 10; v <= vl + 10 && v < kH; ++v)
+      if (m[static_cast<std::size_t>(v) * kW + u] == kWhite) m[static_cast<std::size_t>(v) * kW + u] = c;
+  }
+}
+
+// The lines whose both ends lie on the ground within tol of x = x0 (a line across the field).
+int lines_near_x(const cmdash::LineDetector& d, double x0, double tol) {
+  int n = 0;
+  for (int i = 0; i < d.num_lines(); ++i) {
+    const cmdash::LinePercept& L = d.lines()[i];
+    n += std::fabs(L.robot[0][0] - x0) < tol && std::fabs(L.robot[1][0] - x0) < tol;
+  }
+  return n;
+}
+
+// The lines lying wholly between image columns lo and hi.
+int lines_between(const cmdash::LineDetector& d, double lo, double hi) {
+  int n = 0;
+  for (int k = 0; k < d.num_lines(); ++k) {
+    const cmdash::LinePercept& L = d.lines()[k];
+    n += std::min(L.image[0][0], L.image[1][0]) > lo && std::max(L.image[0][0], L.image[1][0]) < hi;
+  }
+  return n;
+}
 }  // namespace
 
 TEST(Lines, LegsInFrontOfALineCutItIntoTheSeenPieces) {
@@ -493,14 +524,7 @@ TEST(Lines, ARobotsShadedWhiteIsNotThePaintsBrightness) {
       y[static_cast<std::size_t>(v) * kW + u] = 170;
     }
   const cmdash::ImageView yv = cmdash::make_view(y.data(), kW, kH, 1);
-  auto far_lines = [&](const cmdash::LineDetector& d) {
-    int far = 0;
-    for (int i = 0; i < d.num_lines(); ++i) {
-      const cmdash::LinePercept& L = d.lines()[i];
-      far += std::fabs(L.robot[0][0] - 1400) < 100 && std::fabs(L.robot[1][0] - 1400) < 100;
-    }
-    return far;
-  };
+  auto far_lines = [](const cmdash::LineDetector& d) { return lines_near_x(d, 1400, 100); };
   cmdash::LineDetector det;
   ASSERT_TRUE(det.init(kW, kH));
   ASSERT_EQ(det.detect(view(m), kClasses, cam, nullptr, 0, &yv), cmdash::LineStatus::Ok);
@@ -517,26 +541,11 @@ TEST(Lines, AShortPieceContinuingALineIsKeptAloneItIsNot) {
   // same piece with nothing to continue is dropped (too short to tell from speckle).
   const cmdash::Camera cam = ers7(220, 0.5, 0.15);
   const auto base = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
-  auto paint = [&](std::vector<std::uint8_t>& m, int u0, int u1, std::uint8_t c) {
-    for (int u = u0; u <= u1; ++u) {
-      const int vl = row_of_line(cam, 500, u);
-      ASSERT_GE(vl, 12);
-      for (int v = vl - 10; v <= vl + 10 && v < kH; ++v)
-        if (m[static_cast<std::size_t>(v) * kW + u] == kWhite) m[static_cast<std::size_t>(v) * kW + u] = c;
-    }
-  };
+  auto paint = [&](std::vector<std::uint8_t>& m, int u0, int u1, std::uint8_t c) { repaint_line(m, cam, 500, u0, u1, c); };
   auto m = base;
   paint(m, 130, 169, kRed);
   paint(m, 180, kW - 1, kGreen);  // the line ends 10 px past the occluder
-  auto short_piece = [](const cmdash::LineDetector& d) {
-    int n = 0;
-    for (int k = 0; k < d.num_lines(); ++k) {
-      const cmdash::LinePercept& L = d.lines()[k];
-      const double lo = std::min(L.image[0][0], L.image[1][0]), hi = std::max(L.image[0][0], L.image[1][0]);
-      n += lo > 165 && hi < 185;
-    }
-    return n;
-  };
+  auto short_piece = [](const cmdash::LineDetector& d) { return lines_between(d, 165, 185); };
   cmdash::LineDetector det;
   ASSERT_TRUE(det.init(kW, kH));
   ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
@@ -596,28 +605,13 @@ TEST(Lines, AStubComingOutFromUnderARobotIsKept) {
   // rule off, a piece that short is dropped as it would be anywhere.
   const cmdash::Camera cam = ers7(220, 0.5, 0.15);
   auto m = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
-  auto clear = [&](int u0, int u1, std::uint8_t c) {
-    for (int u = u0; u <= u1; ++u) {
-      const int vl = row_of_line(cam, 500, u);
-      ASSERT_GE(vl, 12);
-      for (int v = vl - 10; v <= vl + 10 && v < kH; ++v)
-        if (m[static_cast<std::size_t>(v) * kW + u] == kWhite) m[static_cast<std::size_t>(v) * kW + u] = c;
-    }
-  };
+  auto clear = [&](int u0, int u1, std::uint8_t c) { repaint_line(m, cam, 500, u0, u1, c); };
   clear(0, 129, kGreen);  // the line starts at u = 130...
   clear(130, 169, kRed);  // ...under a robot's uniform, and is seen from u = 170 to 180
   clear(181, kW - 1, kGreen);
   const int vr = row_of_line(cam, 500, 150);
   const cmdash::ImageBox box{125, vr - 30, 171, vr + 12};
-  auto stubs = [](const cmdash::LineDetector& d) {
-    int n = 0;
-    for (int k = 0; k < d.num_lines(); ++k) {
-      const cmdash::LinePercept& L = d.lines()[k];
-      const double lo = std::min(L.image[0][0], L.image[1][0]), hi = std::max(L.image[0][0], L.image[1][0]);
-      n += lo > 165 && hi < 185;
-    }
-    return n;
-  };
+  auto stubs = [](const cmdash::LineDetector& d) { return lines_between(d, 165, 185); };
   cmdash::LineDetector det;
   ASSERT_TRUE(det.init(kW, kH));
   ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1), cmdash::LineStatus::Ok);
@@ -686,14 +680,7 @@ TEST(Lines, WithNoWhiteButARobotsThePaintIsItsLitWhite) {
         y[static_cast<std::size_t>(v) * kW + u] = v < box.v0 + 8 ? top : 84;
       }
   };
-  auto far_lines = [&](const cmdash::LineDetector& d) {
-    int far = 0;
-    for (int i = 0; i < d.num_lines(); ++i) {
-      const cmdash::LinePercept& L = d.lines()[i];
-      far += std::fabs(L.robot[0][0] - 1400) < 100 && std::fabs(L.robot[1][0] - 1400) < 100;
-    }
-    return far;
-  };
+  auto far_lines = [](const cmdash::LineDetector& d) { return lines_near_x(d, 1400, 100); };
   cmdash::LineDetector det;
   ASSERT_TRUE(det.init(kW, kH));
   paint_robot(170);
