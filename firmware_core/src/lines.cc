@@ -1463,9 +1463,10 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
     const double len = X.s1 - X.s0;
     for (int q = 0; q < n_occluders && X.alive; ++q) {
       // A leg is shorter than its robot is tall; a field line seen behind a robot usually crosses it.
-      // Legs stand roughly upright in the image.
+      // Legs stand roughly upright in the image (within about 25 degrees: the camera's roll and the
+      // legs' lean; a line at 55 degrees between them is no leg).
       const ImageBox& B = occluders[q];
-      if (len > B.v1 - B.v0 + 1 || std::fabs(X.ty) < 0.8) continue;
+      if (len > B.v1 - B.v0 + 1 || std::fabs(X.ty) < 0.9) continue;
       // A leg stands in its robot's box (the box holds the feet): a line running on below it is none.
       const double vlow = std::max(X.s0 * X.ty + X.c * X.ny, X.s1 * X.ty + X.c * X.ny);
       if (vlow > B.v1 + std::max(3.0, X.wexp)) continue;
