@@ -99,8 +99,15 @@ def test_correction_tables_must_cover_every_radius():
     coeffs = M.random_coefficients(np.random.default_rng(2))
     t = _table_bytes(coeffs, 40, 30)
     short = encode_table("correction", M.correction_table(coeffs[1], M.n_radii(40, 30) - 1))
-    with pytest.raises(DataError, match="dimensions"):
-        correction_from_bytes({**t, "correction_u": short})
+    with pytest.raises(DataError, match="dimensions") as e:
+        correction_from_bytes({**t, "correction_u": short}, {n: f"/b/{n}.cmt" for n in TABLE_NAMES})
+    assert e.value.path == "/b/correction_u.cmt"  # it disagrees with correction_y
+    # All three one row short: the radius table names a row none of them has, and says so.
+    shorts = {n: encode_table("correction", M.correction_table(coeffs[c], M.n_radii(40, 30) - 1))
+              for c, n in enumerate(TABLE_NAMES[1:])}
+    with pytest.raises(DataError, match=r"radii reach \d+ but the correction tables have \d+ rows") as e:
+        correction_from_bytes({**t, **shorts}, {n: f"/b/{n}.cmt" for n in TABLE_NAMES})
+    assert e.value.path == "/b/radius.cmt"
     # A correction table where the radius table should be.
     with pytest.raises(DataError, match="kind"):
         correction_from_bytes({**t, "radius": t["correction_y"]})

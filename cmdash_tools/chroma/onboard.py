@@ -15,7 +15,7 @@ from ..core import _core
 from ..errors import DataError
 from ..io.atomic import check_output
 from ..io.imageset import ImageSetWriter, load_imageset
-from ..io.tables import Bundle, dataset_hash, load_bundle
+from ..io.tables import Bundle, dataset_hash, decode_table, load_bundle
 
 # The bundle's table names, in the order the core takes them (radius, then Y, U, V).
 TABLE_NAMES = ("radius", "correction_y", "correction_u", "correction_v")
@@ -38,8 +38,25 @@ def correction_from_bytes(buffers: dict[str, bytes], sources: dict[str, str | Pa
         which = corr.failed_table
         name = TABLE_NAMES[which] if 0 <= which < 4 else "correction tables"
         src = (sources or {}).get(name, name)
-        raise DataError(src, f"refused by the onboard core: {str(e).split(': ', 1)[-1]}") from None
+        why = str(e).split(": ", 1)[-1]
+        if which == 0:
+            why = _radius_beyond_rows(buffers, src) or why
+        raise DataError(src, f"refused by the onboard core: {why}") from None
     return corr
+
+
+def _radius_beyond_rows(buffers: dict[str, bytes], src) -> str | None:
+    """Why a well-formed radius table was refused: it names rows the correction tables lack (else None)."""
+    try:
+        _, radius = decode_table(buffers["radius"], src, "radius")
+        header, _ = decode_table(buffers["correction_y"], src, "correction")
+    except DataError:
+        return None
+    top, rows = int(radius.max()), int(header.dims[0])
+    if top < rows:
+        return None
+    return f"its radii reach {top} but the correction tables have {rows} rows (0..{rows - 1}): not one calibration"
+
 
 
 def has_correction(bundle: Bundle) -> bool:

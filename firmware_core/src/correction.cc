@@ -70,7 +70,11 @@ TableStatus ColorCorrection::load(const std::uint8_t* radius_buf, std::size_t ra
     if (s != TableStatus::Ok) return s;
     if (lh.dims[1] != kValues || lh.dims[2] != 1 || lh.dims[0] > 256u) return TableStatus::BadDimensions;
     if (c == 0) rows = lh.dims[0];
-    if (lh.dims[0] != rows || rows <= max_r) return TableStatus::BadDimensions;
+    if (lh.dims[0] != rows) return TableStatus::BadDimensions;
+    if (rows <= max_r) {
+      if (which) *which = 0;  // the radius table names rows the correction tables do not have
+      return TableStatus::BadDimensions;
+    }
   }
 
   // Everything checked: only now keep the tables.

@@ -189,12 +189,13 @@ TEST(Correction, RefusesTruncatedTables) {
 }
 
 TEST(Correction, RefusesTablesTooShortForTheRadii) {
-  // The radius table reaches 2, so correction tables need at least 3 rows.
+  // The radius table reaches 2, so correction tables need at least 3 rows; the radius table is the
+  // one named (it refers to rows the correction tables do not have).
   Files f = hand_files(2);
   ColorCorrection corr;
   int which = 99;
   EXPECT_EQ(corr.load(f.radius.data(), f.radius.size(), f.bufs, f.lens, &which), TableStatus::BadDimensions);
-  EXPECT_EQ(which, 1);
+  EXPECT_EQ(which, 0);
   // Rows differing between channels.
   Files g = hand_files(3);
   Files h = hand_files(4);
