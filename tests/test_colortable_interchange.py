@@ -197,3 +197,18 @@ def test_export_refuses_to_overwrite(cli, tmp_path):
     r = cli(["tables", "export", tmp_path / "b", "--to", "tm", "-o", tmp_path / "x.tm"])
     _one_error_line(r, "x.tm")
     assert (tmp_path / "x.tm").read_bytes() == b"keep"
+
+
+def test_tm_export_writes_the_tm_and_col_together_or_neither(cli, tmp_path):
+    cli(["tables", "import", TEKKOTSU / "7general.tm", "--colors", TEKKOTSU / "default.col", "-o", tmp_path / "b"])
+    (tmp_path / "x.tm").write_bytes(b"keep")
+    (tmp_path / "x.col").mkdir()  # the .col cannot be written: the .tm must not change either
+    r = cli(["tables", "export", tmp_path / "b", "--to", "tm", "-o", tmp_path / "x.tm", "--force"])
+    _one_error_line(r, "x.col")
+    assert (tmp_path / "x.tm").read_bytes() == b"keep"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b", "x.col", "x.tm"]  # no temporary left
+    (tmp_path / "x.col").rmdir()
+    r = cli(["tables", "export", tmp_path / "b", "--to", "tm", "-o", tmp_path / "x.tm", "--force"])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "x.tm").read_bytes() == (TEKKOTSU / "7general.tm").read_bytes()
+    assert (tmp_path / "x.col").read_bytes() == (TEKKOTSU / "default.col").read_bytes()

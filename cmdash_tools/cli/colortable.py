@@ -217,7 +217,7 @@ def export_cmd(tables_path, to, out, resolution, force, as_json):
     """Export the bundle's colortable as a Tekkotsu .tm + .col (exact) or a CMVision colors.txt (lossy)."""
     from ..colortable.convert import export_cmvision, export_tm
     from ..colortable.onboard import load_colortable
-    from ..io.atomic import check_output, write_bytes
+    from ..io.atomic import check_output, write_files
     from ..io.tables import load_bundle
 
     info = load_colortable(load_bundle(tables_path))
@@ -230,8 +230,7 @@ def export_cmd(tables_path, to, out, resolution, force, as_json):
         files, s, warnings = export_cmvision(info, out)
     for p in files:
         check_output(p, force)
-    for p, data in files.items():
-        write_bytes(p, data)
+    write_files(files)  # the .tm and its .col together, or neither
     for wmsg in warnings:
         log(f"warning: {wmsg}")
     s["warnings"] = warnings

@@ -55,25 +55,43 @@ def _remove_created(created: list[Path]) -> None:
 
 
 def write_bytes(path: str | Path, data: bytes) -> None:
-    path = Path(path)
-    if path.is_dir():
-        raise DataError(path, "is a folder, expected a file name for the output")
-    created = _make_parent(path)
+    """Write one file atomically (a temporary name beside it, then a rename)."""
+    write_files({Path(path): data})
+
+
+def write_files(files: dict) -> None:
+    """Write several files that belong together ({path: bytes}): every one goes to a temporary name
+    beside its target first, and only when all are written are they renamed into place, so a failure
+    (a target that is a folder, a full disk) leaves every target as it was."""
+    paths = [Path(p) for p in files]
+    for path in paths:
+        if path.is_dir():
+            raise DataError(path, "is a folder, expected a file name for the output")
+    created: list[Path] = []
+    temps: list[tuple[str, Path]] = []
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as e:
+        for path, data in zip(paths, files.values()):
+            created += _make_parent(path)
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+            except OSError as e:
+                raise _cannot_write(path, e) from None
+            temps.append((tmp, path))
+            try:
+                with os.fdopen(fd, "wb") as f:
+                    f.write(data)
+            except OSError as e:
+                raise _cannot_write(path, e) from None
+        for tmp, path in temps:
+            try:
+                os.replace(tmp, path)
+            except OSError as e:
+                raise _cannot_write(path, e) from None
+    except BaseException:
+        for tmp, _ in temps:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
         _remove_created(created)
-        raise _cannot_write(path, e) from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException as e:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        _remove_created(created)
-        if isinstance(e, OSError):
-            raise _cannot_write(path, e) from None
         raise
 
 
