@@ -2,7 +2,7 @@
 
 namespace cmdash_bind {
 
-cmdash::Camera make_camera(int width, int height, double fx, double fy, double cx, double cy, const Matrix4& T) {
+cmdash::Camera make_camera(int width, int height, double fx, double fy, double cx, double cy, const double* T) {
   cmdash::Camera c;
   c.width = width;
   c.height = height;
@@ -11,8 +11,12 @@ cmdash::Camera make_camera(int width, int height, double fx, double fy, double c
   c.cx = cx;
   c.cy = cy;
   for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) c.T[i][j] = T(i, j);
+    for (int j = 0; j < 4; ++j) c.T[i][j] = T[i * 4 + j];
   return c;
+}
+
+cmdash::Camera make_camera(int width, int height, double fx, double fy, double cx, double cy, const Matrix4& T) {
+  return make_camera(width, height, fx, fy, cx, cy, T.data());  // C-contiguous 4 x 4
 }
 
 void bind_camera(nb::module_& m) {

@@ -193,15 +193,7 @@ class PyFramePipeline {
     long total = 0;
     const std::size_t per = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_) * 3;
     for (std::size_t k = 0; k < frames.shape(0); ++k) {
-      cmdash::Camera cam;
-      cam.width = width_;
-      cam.height = height_;
-      cam.fx = fx;
-      cam.fy = fy;
-      cam.cx = cx;
-      cam.cy = cy;
-      for (int i = 0; i < 4; ++i)
-        for (int j = 0; j < 4; ++j) cam.T[i][j] = poses.data()[k * 16 + static_cast<std::size_t>(i * 4 + j)];
+      const cmdash::Camera cam = make_camera(width_, height_, fx, fy, cx, cy, poses.data() + k * 16);
       const auto in = cmdash::make_view(frames.data() + k * per, width_, height_, 3);
       const auto t0 = clock::now();
       if (fused || !corr_.loaded()) {

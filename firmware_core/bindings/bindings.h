@@ -38,6 +38,8 @@ inline cmdash::MutableImageView plane_out(PlaneOut& p) {
 
 // A Camera from the Python side's intrinsics and T_robot_camera.
 cmdash::Camera make_camera(int width, int height, double fx, double fy, double cx, double cy, const Matrix4& T);
+// The same from 16 doubles, row-major.
+cmdash::Camera make_camera(int width, int height, double fx, double fy, double cx, double cy, const double* T);
 
 void bind_table(nb::module_& m);
 void bind_camera(nb::module_& m);
