@@ -1412,7 +1412,8 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
   }
   // A merged line is checked again along its whole length: carpet on both sides and white along its
   // middle for most of it (collinear dashes of a far line pass; dashes of white speckle lined up by
-  // chance do not).
+  // chance do not). Where a robot or the ball stands beside it the carpet is hidden, not missing: those
+  // samples are not judged (the line is cut where they hide its middle, step 11), unless they are most.
   for (int i = 0; i < n_cands_; ++i) {
     Cand& X = cands_[i];
     if (!X.alive || X.pieces < 2) continue;
@@ -1428,7 +1429,7 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
         we[e] = w;
     }
     const double wscale = X.width / std::max(X.wexp, 0.5);
-    int green[2] = {0, 0}, judged[2] = {0, 0}, white = 0;
+    int green[2] = {0, 0}, judged[2] = {0, 0}, hidden[2] = {0, 0}, white = 0;
     for (int k = 0; k < ns; ++k) {
       const double f = (k + 0.5) / ns, s = X.s0 + f * len;
       const double hwid = 0.5 * std::max(wscale * (we[0] + f * (we[1] - we[0])), 1.0);
@@ -1440,6 +1441,10 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
           const std::uint8_t cde = code_at(px + sg * o * X.nx, py + sg * o * X.ny);
           if (cde == kUnknown || (cde == kWhite && o < hwid + 1.5)) continue;
           if (cde == kVoid) break;
+          if (cde == kOther) {  // a robot or the ball standing beside the line hides the carpet there
+            ++hidden[side];
+            break;
+          }
           ++judged[side];
           bool run = cde == kGreen;
           for (int r = 1; r < p_.green_run_px && run; ++r) {
@@ -1451,8 +1456,10 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
         }
       }
     }
-    for (int side = 0; side < 2; ++side)
+    for (int side = 0; side < 2; ++side) {
       if (judged[side] > 0 && green[side] < p_.min_green_fraction * judged[side]) X.alive = false;
+      if (2 * hidden[side] > ns) X.alive = false;  // mostly hidden: nothing to judge it by
+    }
     if (white < 0.5 * ns) X.alive = false;
   }
   // Lines lying mostly inside a robot's box are its white legs and body.
