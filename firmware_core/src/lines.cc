@@ -1483,7 +1483,30 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
         const double px = s * X.tx + X.c * X.nx, py = s * X.ty + X.c * X.ny;
         inside += px >= B.u0 - 1.0 && px <= B.u1 + 1.0 && py >= B.v0 - 1.0 && py <= B.v1 + 1.0;
       }
-      if (inside >= p_.occluded_fraction * ns) X.alive = false;
+      if (inside < p_.occluded_fraction * ns) continue;
+      // A leg stands upright at one distance: it is as wide at its top as at its foot. A line on the
+      // ground widens towards the camera as perspective says: when its two ends' white widths follow the
+      // projected ones (a clear ratio of 1.5 or more), it is a line seen past the robot.
+      double wp[2], wm[2];
+      bool ok = true;
+      for (int e = 0; e < 2 && ok; ++e) {
+        const double se = e == 0 ? X.s0 + 0.15 * len : X.s1 - 0.15 * len;
+        const double px = se * X.tx + X.c * X.nx, py = se * X.ty + X.c * X.ny;
+        ok = projected_line_width(cam, px, py, X.tx, X.ty, p_.line_width_mm, &wp[e]);
+        int run[2] = {0, 0};  // white from the centre line outwards, each side
+        for (int side = 0; side < 2 && ok; ++side) {
+          const double sg = side == 0 ? 1.0 : -1.0;
+          while (run[side] < 64 && code_at(px + sg * (run[side] + 1) * X.nx, py + sg * (run[side] + 1) * X.ny) == kWhite)
+            ++run[side];
+        }
+        wm[e] = run[0] + run[1] + 1.0;
+      }
+      if (ok) {
+        const double rp = std::max(wp[0], wp[1]) / std::max(std::min(wp[0], wp[1]), 0.5);
+        const double rm = (wp[0] > wp[1] ? wm[0] / std::max(wm[1], 1.0) : wm[1] / std::max(wm[0], 1.0));
+        if (rp >= 1.5 && rm >= 1.0 + 0.6 * (rp - 1.0)) continue;
+      }
+      X.alive = false;
     }
   }
   for (int i = 0; i < n_cands_; ++i) {
