@@ -1370,7 +1370,8 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
           // A candidate shorter than the line is wide (a fragment of a junction, where borders of two
           // lines meet) joins only a line it runs along; else it would turn the joint fit.
           const Cand& S = X.s1 - X.s0 < Y.s1 - Y.s0 ? X : Y;
-          if (S.s1 - S.s0 < S.wexp && std::fabs(X.tx * Y.tx + X.ty * Y.ty) < std::cos(p_.merge_angle_deg * kDeg)) continue;
+          if (S.s1 - S.s0 < S.wexp && std::fabs(X.tx * Y.tx + X.ty * Y.ty) < std::cos(p_.merge_angle_deg * kDeg))
+            continue;
         }
         const double xlo = std::min(s[0], s[1]), xhi = std::max(s[0], s[1]);
         const double ylo = std::min(s[2], s[3]), yhi = std::max(s[2], s[3]);
@@ -1496,7 +1497,8 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
         int run[2] = {0, 0};  // white from the centre line outwards, each side
         for (int side = 0; side < 2 && ok; ++side) {
           const double sg = side == 0 ? 1.0 : -1.0;
-          while (run[side] < 64 && code_at(px + sg * (run[side] + 1) * X.nx, py + sg * (run[side] + 1) * X.ny) == kWhite)
+          while (run[side] < 64 &&
+                 code_at(px + sg * (run[side] + 1) * X.nx, py + sg * (run[side] + 1) * X.ny) == kWhite)
             ++run[side];
         }
         wm[e] = run[0] + run[1] + 1.0;
@@ -1615,7 +1617,9 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
         for (int q = 0; q < n_occluders && hit == 0; ++q) {
           // The stub comes out from under the robot: this end in its box, the other out of it.
           const ImageBox& B = occluders[q];
-          auto in = [&](double x, double y) { return x >= B.u0 - 1.0 && x <= B.u1 + 1.0 && y >= B.v0 - 1.0 && y <= B.v1 + 1.0; };
+          auto in = [&](double x, double y) {
+            return x >= B.u0 - 1.0 && x <= B.u1 + 1.0 && y >= B.v0 - 1.0 && y <= B.v1 + 1.0;
+          };
           hit = in(ex[e], ey[e]) && !in(ex[1 - e], ey[1 - e]);
         }
         for (double r = 1.0; r <= reach && hit == 0; r += 1.0) {
