@@ -272,7 +272,8 @@ void LineDetector::trace_contours() {
 void LineDetector::measure_sides(Piece& pc) const {
   // Samples beyond the outer border. Walking outwards (a white pixel of the border's jitter and unknown
   // mixed pixels at a thin line's edge are passed over), the first pixel that decides must be green and
-  // so must the green_run_px - 1 pixels after it: carpet, not a speckle of green in a white-and-green mess.
+  // so must the green_run_px - 1 pixels after it: carpet, not a speckle of green in a white-and-green mess
+  // (or, inside a robot's box, two carpet pixels and then the robot's white: a leg beside the line).
   const double len = pc.s1 - pc.s0;
   const int ns = std::max(1, std::min(32, static_cast<int>(len)));
   int green = 0, voids = 0;
@@ -286,8 +287,13 @@ void LineDetector::measure_sides(Piece& pc) const {
       if (c == kGreen) {
         verdict = kGreen;
         for (int r = 1; r < p_.green_run_px && verdict == kGreen; ++r) {
-          const std::uint8_t c2 = code_at(bx + (o + r) * pc.nx, by + (o + r) * pc.ny);
-          if (c2 != kGreen && c2 != kVoid) verdict = kOther;
+          const double qx = bx + (o + r) * pc.nx, qy = by + (o + r) * pc.ny;
+          const std::uint8_t c2 = code_at(qx, qy);
+          if (c2 == kGreen || c2 == kVoid) continue;
+          // Two carpet pixels and then a robot's white, in its box: the carpet runs up to a leg standing
+          // beside the line (a line seen between legs), not into more white of a white object.
+          if (r >= 2 && c2 == kWhite && in_box(qx, qy)) break;
+          verdict = kOther;
         }
       } else if (c == kVoid) {
         verdict = kVoid;
@@ -2557,6 +2563,8 @@ LineStatus LineDetector::detect(const ImageView& classmap, const LineClasses& cl
                                 const ImageBox* occluders, int n_occluders, const ImageView* luma) {
   const LineStatus s = prepare(classmap, classes, cam);
   luma_ = nullptr;
+  occ_ = occluders;
+  n_occ_ = occluders != nullptr ? n_occluders : 0;
   if (s != LineStatus::Ok) return s;
   cm_ = classmap;
   cls_ = classes;
@@ -2591,6 +2599,8 @@ LineStatus LineDetector::detect_from_borders(const ImageView& classmap, const Li
                                              const ImageBox* occluders, int n_occluders) {
   const LineStatus s = prepare(classmap, classes, cam);
   luma_ = nullptr;
+  occ_ = occluders;
+  n_occ_ = occluders != nullptr ? n_occluders : 0;
   if (s != LineStatus::Ok) return s;
   const int cap = static_cast<int>(pieces_.size());
   for (int k = 0; k < n; ++k) {

@@ -692,3 +692,30 @@ TEST(Lines, WithNoWhiteButARobotsThePaintIsItsLitWhite) {
   ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1, &yv), cmdash::LineStatus::Ok);
   EXPECT_EQ(far_lines(det), 0);
 }
+
+TEST(Lines, CarpetRunningUpToARobotsLegCountsBesideALine) {
+  // A line seen between a robot's legs, a leg standing 2 px beside it for its whole length: beyond that
+  // border the carpet is two pixels and then the leg's white. Inside the robot's box that is carpet up
+  // to a leg, and the line is found; without the box it is white next to white (a white object), and
+  // the line is not.
+  const cmdash::Camera cam = ers7(220, 0.5, 0.15);
+  auto m = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
+  int vmin = kH, vmax = -1;
+  for (int u = 40; u <= 170; ++u) {
+    const int vl = row_of_line(cam, 500, u);
+    ASSERT_GE(vl, 12);
+    int top = vl;  // the line's upper border in this column
+    while (top > 0 && m[static_cast<std::size_t>(top - 1) * kW + u] == kWhite) --top;
+    for (int v = top - 8; v <= top - 3; ++v) m[static_cast<std::size_t>(v) * kW + u] = kWhite;  // the leg
+    for (int v = top - 2; v < top; ++v) m[static_cast<std::size_t>(v) * kW + u] = kGreen;
+    vmin = std::min(vmin, top - 8);
+    vmax = std::max(vmax, vl + 4);
+  }
+  const cmdash::ImageBox box{35, vmin - 2, 175, vmax};
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1), cmdash::LineStatus::Ok);
+  EXPECT_EQ(lines_between(det, 30, 180), 1);
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(lines_between(det, 30, 180), 0);
+}

@@ -262,6 +262,8 @@ class LineDetector {
  private:
   LineParams p_;
   int width_ = 0, height_ = 0, stride_ = 0;  // code buffer is (width + 2) x (height + 2)
+  const ImageBox* occ_ = nullptr;  // this detect()'s robot boxes (the caller's; used during detect() only)
+  int n_occ_ = 0;
   std::vector<std::uint8_t> code_;     // 0 void, 1 white, 2 green, 3 other
   std::vector<std::uint8_t> visited_;  // top crack of a white pixel already traced
   std::vector<std::uint8_t> vmark_;    // polygon vertices, per point
@@ -325,6 +327,14 @@ class LineDetector {
   bool on_other_line(const LinePercept& self, double u, double v) const;
   void drop_ring_pieces(const Camera& cam);
   void drop_orphans();  // short lines kept for a line that was since dropped
+  // Inside (or on) one of this detect()'s robot boxes.
+  bool in_box(double u, double v) const {
+    for (int q = 0; q < n_occ_; ++q) {
+      const ImageBox& B = occ_[q];
+      if (u >= B.u0 - 0.5 && u <= B.u1 + 0.5 && v >= B.v0 - 0.5 && v <= B.v1 + 0.5) return true;
+    }
+    return false;
+  }
   std::uint8_t code_at(double u, double v) const {
     const int x = static_cast<int>(u + 1.5) - 1, y = static_cast<int>(v + 1.5) - 1;  // round half up, >= -1
     if (u < -1.5 || v < -1.5 || x > width_ || y > height_) return 0;
