@@ -5,6 +5,7 @@
 
 #include "bench.h"
 #include "cmdash/lines.h"
+#include "ers7_camera.h"
 
 namespace {
 
@@ -12,20 +13,6 @@ constexpr int kW = 208, kH = 160;
 constexpr std::uint8_t kGreen = 1, kWhite = 2, kBlack = 9;
 
 // T_robot_camera for a camera at `height` mm, tilted down by `tilt`, panned by `pan` (rad).
-void pose(cmdash::Camera* c, double height, double tilt, double pan) {
-  const double ct = std::cos(tilt), st = std::sin(tilt), cp = std::cos(pan), sp = std::sin(pan);
-  // Columns: camera x, y, z axes in the robot frame (level camera: x = -y_r, y = -z_r, z = x_r).
-  const double zx = cp * ct, zy = sp * ct, zz = -st;
-  const double xx = sp, xy = -cp, xz = 0;
-  const double yx = zy * xz - zz * xy, yy = zz * xx - zx * xz, yz = zx * xy - zy * xx;
-  const double R[3][3] = {{xx, yx, zx}, {xy, yy, zy}, {xz, yz, zz}};
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) c->T[i][j] = R[i][j];
-  c->T[0][3] = 100;
-  c->T[1][3] = 0;
-  c->T[2][3] = height;
-}
-
 // Field frame: lines as segments, the centre circle; the robot at (rx, ry) facing ra.
 double seg_dist(double px, double py, double ax, double ay, double bx, double by) {
   const double dx = bx - ax, dy = by - ay;
@@ -65,10 +52,7 @@ struct Scene {
                                {250, 0.35, -0.4, 1600, 900, 0.5}, {180, 0.6, 0.2, -2300, 300, 3.0},
                                {240, 0.3, 0.0, 0, -1300, 1.4},    {210, 0.5, -0.6, 1900, -300, -0.2}};
     for (const auto& w : views) {
-      cmdash::Camera c;
-      c.fx = 104 / std::tan(28.45 * 3.14159265358979 / 180);
-      c.fy = 80 / std::tan(22.6 * 3.14159265358979 / 180);
-      pose(&c, w[0], w[1], w[2]);
+      const cmdash::Camera c = cmdash_testing::ers7_camera(w[0], w[1], w[2], 0.0, 100.0);
       cams.push_back(c);
       maps.push_back(render(c, w[3], w[4], w[5]));
     }

@@ -11,45 +11,18 @@
 #include "cmdash/correction.h"
 #include "cmdash/lines.h"
 #include "cmdash/robots.h"
+#include "ers7_camera.h"
 #include "raycast.h"
 #include "cmdash/segmentation.h"
 
 namespace {
 
 constexpr int kW = 208, kH = 160;
-constexpr double kPi = 3.14159265358979323846;
 enum Cls : std::uint8_t { kNone = 0, kGreen = 1, kWhite = 2, kOrange = 3, kRed = 7, kBlue = 8, kBlack = 9 };
 
 // Y, U, V of each class's material (the renderer's materials, cmdash_tools/synth/materials.py).
 const double kYUV[10][3] = {{128, 128, 128}, {95, 112, 108}, {205, 128, 127}, {140, 80, 192}, {185, 55, 152},
                             {150, 172, 84},  {165, 140, 176}, {80, 108, 196}, {42, 152, 118}, {24, 128, 128}};
-
-cmdash::Camera camera(double height, double tilt, double pan, double roll) {
-  auto mul = [](const double a[3][3], const double b[3][3], double c[3][3]) {
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        c[i][j] = 0;
-        for (int k = 0; k < 3; ++k) c[i][j] += a[i][k] * b[k][j];
-      }
-  };
-  const double rz[3][3] = {{std::cos(pan), -std::sin(pan), 0}, {std::sin(pan), std::cos(pan), 0}, {0, 0, 1}};
-  const double ry[3][3] = {{std::cos(tilt), 0, std::sin(tilt)}, {0, 1, 0}, {-std::sin(tilt), 0, std::cos(tilt)}};
-  const double lv[3][3] = {{0, 0, 1}, {-1, 0, 0}, {0, -1, 0}};
-  const double rr[3][3] = {{std::cos(roll), -std::sin(roll), 0}, {std::sin(roll), std::cos(roll), 0}, {0, 0, 1}};
-  double a[3][3], b[3][3], r[3][3];
-  mul(rz, ry, a);
-  mul(a, lv, b);
-  mul(b, rr, r);
-  cmdash::Camera c;
-  c.width = kW;
-  c.height = kH;
-  c.fx = 104 / std::tan(28.45 * kPi / 180);
-  c.fy = 80 / std::tan(22.6 * kPi / 180);
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) c.T[i][j] = r[i][j];
-  c.T[2][3] = height;
-  return c;
-}
 
 struct Box {
   double x, y, lx, ly, h;
@@ -68,7 +41,8 @@ std::uint8_t cast(const cmdash::Camera& c, const std::vector<Box>& robots, doubl
     if (cmdash_testing::ray_box(o, d, lo, hi, &t0) && t0 < best) {
       best = t0;
       const double z = o[2] + t0 * d[2];
-      cls = z > 0.75 * b.h ? kWhite : z > 0.4 * b.h ? b.uniform : z > 0.1 * b.h ? kWhite : kBlack;
+      const std::uint8_t white = kWhite, black = kBlack;
+      cls = z > 0.75 * b.h ? white : z > 0.4 * b.h ? b.uniform : z > 0.1 * b.h ? white : black;
     }
   }
   {
@@ -115,7 +89,7 @@ std::vector<Frame> frames() {
   std::vector<Frame> out;
   unsigned noise = 12345;
   for (const Pose& p : poses) {
-    Frame f{camera(p.h, p.tilt, p.pan, p.roll), std::vector<std::uint8_t>(static_cast<std::size_t>(kW) * kH * 3)};
+    Frame f{cmdash_testing::ers7_camera(p.h, p.tilt, p.pan, p.roll), std::vector<std::uint8_t>(static_cast<std::size_t>(kW) * kH * 3)};
     for (int v = 0; v < kH; ++v)
       for (int u = 0; u < kW; ++u) {
         const std::uint8_t c = cast(f.cam, robots, 600, -200, u, v);

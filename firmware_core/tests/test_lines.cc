@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "cmdash/lines.h"
+#include "ers7_camera.h"
 
 namespace {
 
@@ -17,35 +18,9 @@ constexpr std::uint8_t kNone = 0, kGreen = 1, kWhite = 2, kRed = 7;
 constexpr double kPi = 3.14159265358979323846;
 const cmdash::LineClasses kClasses{kGreen, kWhite, kNone};
 
-// The ERS-7 camera at (x0, 0, height) mm in the robot frame, panned by `pan`, tilted down by `tilt`,
-// rolled by `roll` (rad), as model/camera.py's camera_pose builds it.
+// The ERS-7 camera (tests/ers7_camera.h), 100 mm ahead of the robot's origin unless told.
 cmdash::Camera ers7(double height, double tilt, double pan = 0, double roll = 0, double x0 = 100) {
-  cmdash::Camera c;
-  c.fx = 104 / std::tan(28.45 * kPi / 180);
-  c.fy = 80 / std::tan(22.6 * kPi / 180);
-  const double Rl[3][3] = {{0, 0, 1}, {-1, 0, 0}, {0, -1, 0}};
-  const double cp = std::cos(pan), sp = std::sin(pan), ct = std::cos(tilt), st = std::sin(tilt);
-  const double cr = std::cos(roll), sr = std::sin(roll);
-  const double Rz[3][3] = {{cp, -sp, 0}, {sp, cp, 0}, {0, 0, 1}};
-  const double Ry[3][3] = {{ct, 0, st}, {0, 1, 0}, {-st, 0, ct}};
-  const double Rr[3][3] = {{cr, -sr, 0}, {sr, cr, 0}, {0, 0, 1}};
-  auto mul = [](const double A[3][3], const double B[3][3], double C[3][3]) {
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        C[i][j] = 0;
-        for (int k = 0; k < 3; ++k) C[i][j] += A[i][k] * B[k][j];
-      }
-  };
-  double A[3][3], B[3][3], R[3][3];
-  mul(Rz, Ry, A);
-  mul(A, Rl, B);
-  mul(B, Rr, R);
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) c.T[i][j] = R[i][j];
-  c.T[0][3] = x0;
-  c.T[1][3] = 0;
-  c.T[2][3] = height;
-  return c;
+  return cmdash_testing::ers7_camera(height, tilt, pan, roll, x0);
 }
 
 // A class map: each pixel's ground point (robot frame) classified by `ground`, 3 x 3 samples a pixel

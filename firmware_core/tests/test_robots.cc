@@ -9,6 +9,7 @@
 
 #include "cmdash/robots.h"
 #include "cmdash/segmentation.h"
+#include "ers7_camera.h"
 #include "raycast.h"
 
 namespace {
@@ -20,37 +21,7 @@ constexpr int kW = 208, kH = 160;
 constexpr std::uint8_t NONE = 0, GREEN = 1, WHITE = 2, ORANGE = 3, YELLOW = 4, SKY = 5, PINK = 6, RED = 7, BLUE = 8,
                        BLACK = 9;
 
-// T_robot_camera as cmdash_tools.model.camera.camera_pose builds it.
-Camera make_camera(double height, double tilt, double pan = 0, double roll = 0) {
-  auto mul = [](const double a[3][3], const double b[3][3], double c[3][3]) {
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        c[i][j] = 0;
-        for (int k = 0; k < 3; ++k) c[i][j] += a[i][k] * b[k][j];
-      }
-  };
-  const double rz[3][3] = {{std::cos(pan), -std::sin(pan), 0}, {std::sin(pan), std::cos(pan), 0}, {0, 0, 1}};
-  const double ry[3][3] = {{std::cos(tilt), 0, std::sin(tilt)}, {0, 1, 0}, {-std::sin(tilt), 0, std::cos(tilt)}};
-  const double lv[3][3] = {{0, 0, 1}, {-1, 0, 0}, {0, -1, 0}};
-  const double rr[3][3] = {{std::cos(roll), -std::sin(roll), 0}, {std::sin(roll), std::cos(roll), 0}, {0, 0, 1}};
-  double a[3][3], b[3][3], r[3][3];
-  mul(rz, ry, a);
-  mul(a, lv, b);
-  mul(b, rr, r);
-  Camera c;
-  c.width = kW;
-  c.height = kH;
-  c.fx = 104 / std::tan(28.45 * kPi / 180);
-  c.fy = 80 / std::tan(22.6 * kPi / 180);
-  c.cx = 103.5;
-  c.cy = 79.5;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) c.T[i][j] = r[i][j];
-  c.T[0][3] = 0;
-  c.T[1][3] = 0;
-  c.T[2][3] = height;
-  return c;
-}
+using cmdash_testing::ers7_camera;
 
 struct Box {  // an upright robot: ground centre (x, y), size (mm), uniform class
   double x, y, lx, ly, h;
@@ -173,7 +144,7 @@ const cmdash::RobotPercept* best_match(const cmdash::RobotDetector& det, const i
 }
 
 TEST(Robots, FindsARedRobotAheadWithItsDistance) {
-  const Camera cam = make_camera(250, 0.25);
+  const Camera cam = ers7_camera(250, 0.25);
   Scene s;
   s.robots.push_back({900, 100, 300, 180, 270, RED});
   s.line_x = {500, 1600};
@@ -192,7 +163,7 @@ TEST(Robots, FindsARedRobotAheadWithItsDistance) {
 }
 
 TEST(Robots, DarkUniformIsBlueAndLinesAreNotRobots) {
-  const Camera cam = make_camera(250, 0.3);
+  const Camera cam = ers7_camera(250, 0.3);
   Scene s;
   s.robots.push_back({1100, -200, 180, 300, 270, BLACK});
   s.line_x = {400, 700, 1800};
@@ -215,7 +186,7 @@ TEST(Robots, DarkUniformIsBlueAndLinesAreNotRobots) {
 }
 
 TEST(Robots, TwoRobotsAtDifferentDistances) {
-  const Camera cam = make_camera(260, 0.28, 0.05);
+  const Camera cam = ers7_camera(260, 0.28, 0.05);
   Scene s;
   s.robots.push_back({700, 250, 300, 180, 270, RED});
   s.robots.push_back({1500, -300, 180, 300, 270, BLUE});
@@ -238,7 +209,7 @@ TEST(Robots, TwoRobotsAtDifferentDistances) {
 
 TEST(Robots, RolledCameraStillFindsTheRobot) {
   for (double roll_deg : {-15.0, 15.0}) {
-    const Camera cam = make_camera(250, 0.25, 0, roll_deg * kPi / 180);
+    const Camera cam = ers7_camera(250, 0.25, 0, roll_deg * kPi / 180);
     Scene s;
     s.robots.push_back({1000, 0, 300, 180, 270, RED});
     s.line_x = {600};
@@ -256,13 +227,13 @@ TEST(Robots, RolledCameraStillFindsTheRobot) {
 }
 
 TEST(Robots, BadInputsAndNoGround) {
-  const Camera cam = make_camera(250, 0.25);
+  const Camera cam = ers7_camera(250, 0.25);
   std::vector<std::uint8_t> small(100 * 80, GREEN);
   cmdash::RobotDetector det(kW, kH);
   EXPECT_EQ(det.detect(cmdash::make_view(small.data(), 100, 80, 1), cam), cmdash::RobotStatus::BadMap);
   EXPECT_EQ(det.detect(cmdash::ImageView{}, cam), cmdash::RobotStatus::BadMap);
   std::vector<std::uint8_t> m(kW * kH, BLACK);
-  const Camera up = make_camera(250, -0.9);  // looking up: no ground in view
+  const Camera up = ers7_camera(250, -0.9);  // looking up: no ground in view
   EXPECT_EQ(det.detect(view(m), up), cmdash::RobotStatus::NoGround);
   EXPECT_EQ(det.num_robots(), 0);
   // All black below the horizon: no field, so nothing to stand on.
@@ -271,7 +242,7 @@ TEST(Robots, BadInputsAndNoGround) {
 }
 
 TEST(Robots, CapacityIsReportedNotOverrun) {
-  const Camera cam = make_camera(250, 0.3);
+  const Camera cam = ers7_camera(250, 0.3);
   Scene s;
   for (int k = 0; k < 4; ++k) s.robots.push_back({800.0 + 150 * k, -500.0 + 330 * k, 180, 180, 270, RED});
   const auto m = render(cam, s, nullptr);
@@ -284,7 +255,7 @@ TEST(Robots, CapacityIsReportedNotOverrun) {
 }
 
 TEST(Robots, BeaconsAndLinesAlongTheViewAreNotRobots) {
-  const Camera cam = make_camera(250, 0.2, 0.1);
+  const Camera cam = ers7_camera(250, 0.2, 0.1);
   Scene s;
   s.carpet_x = 2000;
   s.robots.push_back({1950, -300, 100, 100, 400, WHITE, 1});  // a beacon at the carpet's edge
@@ -300,7 +271,7 @@ TEST(Robots, BeaconsAndLinesAlongTheViewAreNotRobots) {
 }
 
 TEST(Robots, RobotInFrontOfAGoal) {
-  const Camera cam = make_camera(250, 0.15);
+  const Camera cam = ers7_camera(250, 0.15);
   Scene s;
   s.carpet_x = 2700;
   s.robots.push_back({2650, 0, 300, 800, 300, WHITE, 2});  // the goal's back wall
@@ -330,7 +301,7 @@ TEST(Robots, RandomMapsAndPosesStayInBounds) {
   cmdash::RobotDetector det(kW, kH, p);
   std::vector<std::uint8_t> m(kW * kH);
   for (int trial = 0; trial < 150; ++trial) {
-    const Camera cam = make_camera(120 + 200 * rnd(), -0.2 + 1.2 * rnd(), rnd() - 0.5, (rnd() - 0.5) * 1.6);
+    const Camera cam = ers7_camera(120 + 200 * rnd(), -0.2 + 1.2 * rnd(), rnd() - 0.5, (rnd() - 0.5) * 1.6);
     for (auto& c : m) c = GREEN;
     const int blobs = static_cast<int>(rnd() * 12);
     for (int b = 0; b < blobs; ++b) {
@@ -373,7 +344,7 @@ TEST(Robots, TeamNeedsConvincingRed) {
 }
 
 TEST(Ball, FindsTheOrangeSphereWithCentreAndGround) {
-  const Camera cam = make_camera(250, 0.35);
+  const Camera cam = ers7_camera(250, 0.35);
   Scene s;
   s.ball = true;
   s.bx = 700;
@@ -401,7 +372,7 @@ TEST(Ball, FindsTheOrangeSphereWithCentreAndGround) {
 }
 
 TEST(Ball, RejectsImplausibleOrange) {
-  const Camera cam = make_camera(250, 0.35);
+  const Camera cam = ers7_camera(250, 0.35);
   std::vector<std::uint8_t> m(kW * kH, GREEN);
   // A long thin orange bar is not a ball; a disc far too big for its ground distance is not either.
   for (int u = 20; u < 120; ++u)
