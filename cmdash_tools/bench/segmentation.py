@@ -9,8 +9,6 @@ their camera's distortion is unknown) when tests/data/tekkotsu is present.
 
 from __future__ import annotations
 
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
@@ -53,35 +51,16 @@ def baseline_pipeline(cells: np.ndarray, correction=None, ncls: int | None = Non
 
 
 def _synthetic_setup(frames: int = 8, seed: int = 7):
-    """Rendered field frames, a table trained on them (corrected), and their camera's oracle correction."""
+    """Rendered field frames, a table trained on them (corrected), and their camera's oracle correction
+    tables (the pipeline suite's `field_frames`)."""
     from ..chroma.calibrate import build_tables
-    from ..chroma.sidecar import read_distortion, sidecar_path
-    from ..colortable.train import TrainOptions, accumulate, assign_cells
-    from ..io.imageset import load_imageset
-    from ..synth.field import render_field_set
+    from .pipeline import field_frames
 
-    with tempfile.TemporaryDirectory(prefix="cmdash-bench-seg.") as td:
-        out = Path(td) / "field"
-        render_field_set(out, frames, seed)
-        s = load_imageset(out)
-        coeffs = read_distortion(sidecar_path(out))
-        imgs = np.stack([s.read_image(i) for i in range(len(s))])
-        masks = [s.read_mask(i) for i in range(len(s))]
-        classes = s.classes
-    t = build_tables(coeffs, 208, 160)
+    ff = field_frames(frames, seed)
+    h, w = ff.frames.shape[1:3]
+    t = build_tables(ff.coeffs, w, h)
     correction = (t["radius"], t["correction_y"], t["correction_u"], t["correction_v"])
-    from .._core import ColorCorrection
-
-    corr = ColorCorrection()
-    corr.build_from_coefficients(np.ascontiguousarray(coeffs.reshape(18)), 208, 160)
-    fixed = []
-    for f in imgs:
-        g = np.empty_like(f)
-        corr.apply(f, g)
-        fixed.append(g)
-    opts = TrainOptions()
-    cells, _ = assign_cells(accumulate(zip(fixed, masks), opts.resolution, len(classes)), opts.resolution, opts)
-    return imgs, cells, correction, len(classes)
+    return ff.frames, ff.cells, correction, len(ff.classes)
 
 
 def _tekkotsu_setup():
