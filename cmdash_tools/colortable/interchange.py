@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataError
+from ..io.atomic import read_input, read_input_text
 
 TM_MAGIC = "TMAP"
 TM_TYPES = ("YUV'8", "YUV8")  # [y][u][v] and [y][v][u] cell orders
@@ -93,12 +94,7 @@ def decode_tm(data: bytes, source: str | Path) -> ThresholdMap:
 
 def read_tm(path: str | Path) -> ThresholdMap:
     path = Path(path)
-    try:
-        return decode_tm(path.read_bytes(), path)
-    except FileNotFoundError:
-        raise DataError(path, "no such file") from None
-    except IsADirectoryError:
-        raise DataError(path, "is a folder, expected a .tm file") from None
+    return decode_tm(read_input(path, "a .tm file"), path)
 
 
 def encode_tm(cells: np.ndarray, tm_type: str = "YUV'8", header: str | None = None, trailer: bytes = b"") -> bytes:
@@ -194,16 +190,7 @@ def parse_col(text: str, source: str | Path) -> list[ColorClass]:
 def read_col(path: str | Path) -> tuple[list[ColorClass], str]:
     """The classes of a `.col` file and its text (kept for a byte-identical export)."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise DataError(path, "no such file") from None
-    except IsADirectoryError:
-        raise DataError(path, "is a folder, expected a .col file") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise DataError(path, "not a text file") from None
+    text = read_input_text(path, "a .col file")
     return parse_col(text, path), text
 
 
@@ -309,14 +296,7 @@ def parse_cmvision(text: str, source: str | Path) -> CMVisionColors:
 
 def read_cmvision(path: str | Path) -> CMVisionColors:
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise DataError(path, "no such file") from None
-    except IsADirectoryError:
-        raise DataError(path, "is a folder, expected a colors.txt file") from None
-    except UnicodeDecodeError:
-        raise DataError(path, "not a text file") from None
+    text = read_input_text(path, "a colors.txt file")
     return parse_cmvision(text, path)
 
 

@@ -117,17 +117,31 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
+def read_input(path: str | Path, expected: str, missing: str = "no such file") -> bytes:
+    """An input file's bytes; no file there, or a folder in its place, is a one-line DataError
+    (`missing`, or "is a folder, expected `expected`")."""
+    path = Path(path)
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise DataError(path, missing) from None
+    except IsADirectoryError:
+        raise DataError(path, f"is a folder, expected {expected}") from None
+
+
+def read_input_text(path: str | Path, expected: str) -> str:
+    """An input text file (UTF-8), with read_input's errors and "not a text file"."""
+    try:
+        return read_input(path, expected).decode("utf-8")
+    except UnicodeDecodeError:
+        raise DataError(Path(path), "not a text file") from None
+
+
 def read_json(path: str | Path, expected_format: str | None = None) -> dict:
     """Read a JSON file; with `expected_format`, check its `format` string."""
     path = Path(path)
     try:
-        obj = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise DataError(path, "no such file") from None
-    except IsADirectoryError:
-        raise DataError(path, "is a folder, expected a JSON file") from None
-    except UnicodeDecodeError:
-        raise DataError(path, "not a text file") from None
+        obj = json.loads(read_input_text(path, "a JSON file"))
     except json.JSONDecodeError as e:
         raise DataError(path, f"not valid JSON ({e.msg} at line {e.lineno})") from None
     if expected_format is not None:

@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import DataError
-from .atomic import atomic_dir, read_json, write_bytes, write_json
+from .atomic import atomic_dir, read_input, read_json, write_bytes, write_json
 
 MAGIC = b"CMDT"
 VERSION = 1
@@ -97,13 +97,7 @@ def decode_table(data: bytes, source: str | Path, expected_kind: str | None = No
 
 def read_table(path: str | Path, expected_kind: str | None = None) -> tuple[TableHeader, np.ndarray]:
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise DataError(path, "no such table file") from None
-    except IsADirectoryError:
-        raise DataError(path, "is a folder, expected a table file") from None
-    return decode_table(data, path, expected_kind)
+    return decode_table(read_input(path, "a table file", "no such table file"), path, expected_kind)
 
 
 def write_table(path: str | Path, kind: str, array: np.ndarray) -> bytes:
