@@ -70,6 +70,18 @@ double angle_between(double ax, double ay, double bx, double by) {
 
 bool ground(const Camera& cam, double u, double v, double* x, double* y) { return cam.ground_point(u, v, x, y); }
 
+// (u, v) inside box B grown by `margin` px on every side.
+bool inside(const ImageBox& B, double u, double v, double margin = 0.0) {
+  return u >= B.u0 - margin && u <= B.u1 + margin && v >= B.v0 - margin && v <= B.v1 + margin;
+}
+
+// (u, v) inside any of the n boxes (grown by `margin`).
+bool inside_any(const ImageBox* boxes, int n, double u, double v, double margin = 0.0) {
+  for (int q = 0; q < n; ++q)
+    if (inside(boxes[q], u, v, margin)) return true;
+  return false;
+}
+
 bool project_ground(const Camera& cam, double x, double y, double* u, double* v) {
   const double p[3] = {x, y, 0.0};
   return cam.project(p, u, v);
@@ -268,6 +280,8 @@ void LineDetector::trace_contours() {
     }
   }
 }
+
+bool LineDetector::in_box(double u, double v) const { return inside_any(occ_, n_occ_, u, v, 0.5); }
 
 void LineDetector::measure_sides(Piece& pc) const {
   // Samples beyond the outer border. Walking outwards (a white pixel of the border's jitter and unknown
@@ -821,12 +835,7 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
           ++nd;
         }
       } else if (cr[u] == kWhite) {
-        bool on_robot = false;  // a robot's white, often in its own shade, is no paint
-        for (int q = 0; q < n_occluders && !on_robot; ++q) {
-          const ImageBox& B = occluders[q];
-          on_robot = u >= B.u0 && u <= B.u1 && v >= B.v0 && v <= B.v1;
-        }
-        if (on_robot) {
+        if (inside_any(occluders, n_occluders, u, v)) {  // a robot's white, often in its own shade, is no paint
           ++hist_rob[yy];
           ++nrob;
           continue;
@@ -850,12 +859,7 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
       const int xi = static_cast<int>(std::lround(px)), yi = static_cast<int>(std::lround(py));
       if (xi < 0 || yi < 0 || xi >= width_ || yi >= height_ || code_at(px, py) != kWhite) continue;
       // Not on a robot: its white body and legs in their own shade are no paint.
-      bool on_robot = false;
-      for (int q = 0; q < n_occluders && !on_robot; ++q) {
-        const ImageBox& B = occluders[q];
-        on_robot = xi >= B.u0 && xi <= B.u1 && yi >= B.v0 && yi <= B.v1;
-      }
-      if (on_robot) continue;
+      if (inside_any(occluders, n_occluders, xi, yi)) continue;
       ++hline[Y.row(yi)[xi * ch]];
       ++nl;
     }
@@ -1484,13 +1488,12 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
       // A leg stands in its robot's box (the box holds the feet): a line running on below it is none.
       const double vlow = std::max(X.s0 * X.ty + X.c * X.ny, X.s1 * X.ty + X.c * X.ny);
       if (vlow > B.v1 + std::max(3.0, X.wexp)) continue;
-      int inside = 0;
+      int n_in = 0;
       for (int k = 0; k < ns; ++k) {
         const double s = X.s0 + (k + 0.5) * len / ns;
-        const double px = s * X.tx + X.c * X.nx, py = s * X.ty + X.c * X.ny;
-        inside += px >= B.u0 - 1.0 && px <= B.u1 + 1.0 && py >= B.v0 - 1.0 && py <= B.v1 + 1.0;
+        n_in += inside(B, s * X.tx + X.c * X.nx, s * X.ty + X.c * X.ny, 1.0);
       }
-      if (inside < p_.occluded_fraction * ns) continue;
+      if (n_in < p_.occluded_fraction * ns) continue;
       // A leg stands upright at one distance: it is as wide at its top as at its foot. A line on the
       // ground widens towards the camera as perspective says: when its two ends' white widths follow the
       // projected ones (a clear ratio of 1.5 or more), it is a line seen past the robot.
@@ -1620,23 +1623,13 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
       for (int e = 0; e < 2 && X.keep == 0; ++e) {
         const double sgn = e == 0 ? -1.0 : 1.0;
         int hit = 0;
-        for (int q = 0; q < n_occluders && hit == 0; ++q) {
-          // The stub comes out from under the robot: this end in its box, the other out of it.
-          const ImageBox& B = occluders[q];
-          auto in = [&](double x, double y) {
-            return x >= B.u0 - 1.0 && x <= B.u1 + 1.0 && y >= B.v0 - 1.0 && y <= B.v1 + 1.0;
-          };
-          hit = in(ex[e], ey[e]) && !in(ex[1 - e], ey[1 - e]);
-        }
+        // The stub comes out from under the robot: this end in its box, the other out of it.
+        for (int q = 0; q < n_occluders && hit == 0; ++q)
+          hit = inside(occluders[q], ex[e], ey[e], 1.0) && !inside(occluders[q], ex[1 - e], ey[1 - e], 1.0);
         for (double r = 1.0; r <= reach && hit == 0; r += 1.0) {
           const double px = ex[e] + sgn * r * X.tx, py = ey[e] + sgn * r * X.ty;
           if (code_at(px, py) != kOther) continue;
-          bool boxed = false;
-          for (int q = 0; q < n_occluders && !boxed; ++q) {
-            const ImageBox& B = occluders[q];
-            boxed = px >= B.u0 - 1.0 && px <= B.u1 + 1.0 && py >= B.v0 - 1.0 && py <= B.v1 + 1.0;
-          }
-          hit = boxed;
+          hit = inside_any(occluders, n_occluders, px, py, 1.0);
         }
         if (hit) X.keep = 3, X.parent = -1;
       }
@@ -2464,12 +2457,7 @@ void LineDetector::split_hidden(const Camera& cam, const ImageBox* occluders, in
     };
     auto is_hidden = [&](double u, double v) {
       if (code_at(u, v) == kOther) return true;
-      bool boxed = false;
-      for (int q = 0; q < n_occluders && !boxed; ++q) {
-        const ImageBox& B = occluders[q];
-        boxed = u >= B.u0 && u <= B.u1 && v >= B.v0 && v <= B.v1;
-      }
-      return boxed && blocked(u + side * nu, v + side * nv) && blocked(u - side * nu, v - side * nv);
+      return inside_any(occluders, n_occluders, u, v) && blocked(u + side * nu, v + side * nv) && blocked(u - side * nu, v - side * nv);
     };
     const double step = 0.5;
     const int ns = static_cast<int>(len / step) + 1;

@@ -327,14 +327,7 @@ class LineDetector {
   bool on_other_line(const LinePercept& self, double u, double v) const;
   void drop_ring_pieces(const Camera& cam);
   void drop_orphans();  // short lines kept for a line that was since dropped
-  // Inside (or on) one of this detect()'s robot boxes.
-  bool in_box(double u, double v) const {
-    for (int q = 0; q < n_occ_; ++q) {
-      const ImageBox& B = occ_[q];
-      if (u >= B.u0 - 0.5 && u <= B.u1 + 0.5 && v >= B.v0 - 0.5 && v <= B.v1 + 0.5) return true;
-    }
-    return false;
-  }
+  bool in_box(double u, double v) const;  // inside (or on) one of this detect()'s robot boxes
   std::uint8_t code_at(double u, double v) const {
     const int x = static_cast<int>(u + 1.5) - 1, y = static_cast<int>(v + 1.5) - 1;  // round half up, >= -1
     if (u < -1.5 || v < -1.5 || x > width_ || y > height_) return 0;
