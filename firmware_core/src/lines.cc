@@ -1100,6 +1100,15 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
       return projected_line_width(cam, sa * tx + cc * nx, sa * ty + cc * ny, tx, ty, p_.line_width_mm, wa) &&
              *wa >= p_.thin_min_width_px;
     };
+    // Where the line stops being wide enough, between a visible point and one that is not (bisection).
+    auto visible_to = [&](double lo, double hi, int iterations) {
+      for (int it = 0; it < iterations; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        double wm;
+        (width_at(mid, &wm) ? lo : hi) = mid;
+      }
+      return lo;
+    };
     double smid = tx * mx + ty * my;
     double w;
     if (!width_at(smid, &w)) {
@@ -1108,13 +1117,7 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
       double w0, w1;
       const bool ok0 = width_at(s0, &w0), ok1 = width_at(s1, &w1);
       if (ok0 == ok1) return true;  // neither end (or, oddly, both but not the middle)
-      double lo = ok0 ? s0 : s1, hi = smid;  // lo visible, hi not
-      for (int it = 0; it < 10; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        double wm;
-        (width_at(mid, &wm) ? lo : hi) = mid;
-      }
-      (ok0 ? s1 : s0) = lo;
+      (ok0 ? s1 : s0) = visible_to(ok0 ? s0 : s1, smid, 10);
       smid = 0.5 * (s0 + s1);
       if (!width_at(smid, &w)) return true;
     }
@@ -1124,19 +1127,7 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
       for (int e = 0; e < 2; ++e) {
         double& se = e == 0 ? s0 : s1;
         double we;
-        const bool ok = projected_line_width(cam, se * tx + cc * nx, se * ty + cc * ny, tx, ty, p_.line_width_mm, &we);
-        if (ok && we >= p_.thin_min_width_px) continue;
-        double lo = smid, hi = se;  // lo visible, hi not
-        for (int it = 0; it < 8; ++it) {
-          const double mid = 0.5 * (lo + hi);
-          double wm;
-          if (projected_line_width(cam, mid * tx + cc * nx, mid * ty + cc * ny, tx, ty, p_.line_width_mm, &wm) &&
-              wm >= p_.thin_min_width_px)
-            lo = mid;
-          else
-            hi = mid;
-        }
-        se = lo;
+        if (!width_at(se, &we)) se = visible_to(smid, se, 8);
       }
     }
     if (s1 - s0 < 0.5 * p_.min_line_px) return true;
