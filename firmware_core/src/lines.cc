@@ -1032,7 +1032,6 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
     }
   }
   stats_.thin_chains = n_chains;
-  const int ccap = static_cast<int>(cands_.size());
   float* q = tpts_.data();
   for (int i = 0; i < n_chains; ++i) {
     const Chain& K = chains_[i];
@@ -1065,12 +1064,12 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
         stack_[sp++] = j1;
         continue;
       }
-      if (!thin_segment(cam, C, q + 3 * j0, j1 - j0 + 1, K.scan, ccap)) break;
+      if (!thin_segment(cam, C, q + 3 * j0, j1 - j0 + 1, K.scan)) break;
     }
   }
 }
 
-bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int n, int scan, int ccap) {
+bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int n, int scan) {
   // One straight run of ridge samples (x, y, excess) -> a line candidate, when it is solid, straight, and
   // as bright as a painted line of the projected width. False when the candidates are full.
   const int ia = scan == 0 ? 0 : 1;
@@ -1135,35 +1134,12 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
     if (wscan > p_.thin_max_width_px) return true;
     const double ratio = excess / n / (C * wscan);
     if (ratio < p_.thin_excess_lo || ratio > p_.thin_excess_hi) return true;
-    if (n_cands_ >= ccap) {
-      stats_.overflow_lines = true;
-      return false;
-    }
-    Cand& L = cands_[n_cands_++];
-    L.nx = nx;
-    L.ny = ny;
-    L.c = cc;
-    L.tx = tx;
-    L.ty = ty;
-    L.s0 = s0;
-    L.s1 = s1;
-    L.width = excess / n / C * along;
-    L.wexp = w;
-    L.weight = s1 - s0;
-    L.green[0] = L.green[1] = 1.f;
-    L.pieces = 1;
-    L.thin = 1;
-    L.alive = true;
-    const double x0 = s0 * tx + cc * nx, y0 = s0 * ty + cc * ny;
-    const double x1 = s1 * tx + cc * nx, y1 = s1 * ty + cc * ny;
-    const double W = s1 - s0, mxs = 0.5 * (x0 + x1), mys = 0.5 * (y0 + y1);
-    const double dx = x1 - x0, dy = y1 - y0;
-    L.sn = W;
-    L.sx = W * mxs;
-    L.sy = W * mys;
-    L.sxx = W * (mxs * mxs + dx * dx / 12);
-    L.sxy = W * (mxs * mys + dx * dy / 12);
-    L.syy = W * (mys * mys + dy * dy / 12);
+    Cand* L = new_cand(nx, ny, cc, s0, s1);
+    if (L == nullptr) return false;
+    L->width = excess / n / C * along;
+    L->wexp = w;
+    L->green[0] = L->green[1] = 1.f;
+    L->thin = 1;
     ++stats_.thin_candidates;
   }
   return true;
@@ -1237,10 +1213,40 @@ bool LineDetector::ring_partner(const Camera& cam, double gx, double gy, const C
   return false;
 }
 
+LineDetector::Cand* LineDetector::new_cand(double nx, double ny, double c, double s0, double s1) {
+  if (n_cands_ >= static_cast<int>(cands_.size())) {
+    stats_.overflow_lines = true;
+    return nullptr;
+  }
+  Cand& L = cands_[n_cands_++];
+  L.nx = nx;
+  L.ny = ny;
+  L.c = c;
+  L.tx = -ny;
+  L.ty = nx;
+  L.s0 = s0;
+  L.s1 = s1;
+  L.weight = std::max(s1 - s0, 1.0);
+  L.pieces = 1;
+  L.thin = 0;
+  L.alive = true;
+  // The centre segment as a uniform mass of its length: joint fits weigh pieces by length.
+  const double x0 = s0 * L.tx + c * nx, y0 = s0 * L.ty + c * ny;
+  const double x1 = s1 * L.tx + c * nx, y1 = s1 * L.ty + c * ny;
+  const double W = std::max(s1 - s0, 0.5), mxs = 0.5 * (x0 + x1), mys = 0.5 * (y0 + y1);
+  const double dx = x1 - x0, dy = y1 - y0;
+  L.sn = W;
+  L.sx = W * mxs;
+  L.sy = W * mys;
+  L.sxx = W * (mxs * mxs + dx * dx / 12);
+  L.sxy = W * (mxs * mys + dx * dy / 12);
+  L.syy = W * (mys * mys + dy * dy / 12);
+  return &L;
+}
+
 void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int n_occluders) {
   // Best pairs first; a border takes part in several pairs only over distinct stretches (a T's bar).
   std::sort(pairs_.begin(), pairs_.begin() + n_pairs_, [](const Pair& x, const Pair& y) { return x.score < y.score; });
-  const int ccap = static_cast<int>(cands_.size());
   for (int k = 0; k < n_pairs_; ++k) {
     const Pair& P = pairs_[k];
     const Piece& A = pieces_[P.a];
@@ -1274,52 +1280,30 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
       pairs_[k].score = -1;
       continue;
     }
-    if (n_cands_ >= ccap) {
-      stats_.overflow_lines = true;
-      break;
-    }
-    Cand& L = cands_[n_cands_++];
     double nx = A.nx - B.nx, ny = A.ny - B.ny;
     const double nl = len2(nx, ny);
-    L.nx = nx / nl;
-    L.ny = ny / nl;
-    L.c = (A.c - B.c) / nl;
-    L.tx = -L.ny;
-    L.ty = L.nx;
+    nx /= nl;
+    ny /= nl;
+    const double tx = -ny, ty = nx;
     // Each end: the mean of both borders' ends where they end together (a cap, a corner, the image
     // edge), else where the shorter one stops (a T's bar seen from the stem side).
-    const double a0 = (A.cx + A.s0 * A.tx) * L.tx + (A.cy + A.s0 * A.ty) * L.ty;
-    const double a1 = (A.cx + A.s1 * A.tx) * L.tx + (A.cy + A.s1 * A.ty) * L.ty;
-    const double bh = (B.cx + B.s0 * B.tx) * L.tx + (B.cy + B.s0 * B.ty) * L.ty;
-    const double bl = (B.cx + B.s1 * B.tx) * L.tx + (B.cy + B.s1 * B.ty) * L.ty;
+    const double a0 = (A.cx + A.s0 * A.tx) * tx + (A.cy + A.s0 * A.ty) * ty;
+    const double a1 = (A.cx + A.s1 * A.tx) * tx + (A.cy + A.s1 * A.ty) * ty;
+    const double bh = (B.cx + B.s0 * B.tx) * tx + (B.cy + B.s0 * B.ty) * ty;
+    const double bl = (B.cx + B.s1 * B.tx) * tx + (B.cy + B.s1 * B.ty) * ty;
     const double mx = A.cx + 0.5 * (P.lo + P.hi) * A.tx, my = A.cy + 0.5 * (P.lo + P.hi) * A.ty;
     const double d = B.c - (B.nx * mx + B.ny * my);
     double w = d;
     projected_line_width(cam, mx - 0.5 * d * A.nx, my - 0.5 * d * A.ny, A.tx, A.ty, p_.line_width_mm, &w);
     const double tol = w + 2.0;
-    L.s0 = std::fabs(a0 - bl) <= tol ? 0.5 * (a0 + bl) : std::max(a0, bl);
-    L.s1 = std::fabs(a1 - bh) <= tol ? 0.5 * (a1 + bh) : std::min(a1, bh);
-    L.width = d;
-    L.wexp = w;
-    L.weight = std::max(P.hi - P.lo, 1.0);
-    L.green[0] = A.green;
-    L.green[1] = B.green;
-    L.pieces = 1;
-    L.thin = 0;
-    L.alive = true;
-    {
-      // The centre segment as a uniform mass of its length: joint fits weigh pieces by length.
-      const double x0 = L.s0 * L.tx + L.c * L.nx, y0 = L.s0 * L.ty + L.c * L.ny;
-      const double x1 = L.s1 * L.tx + L.c * L.nx, y1 = L.s1 * L.ty + L.c * L.ny;
-      const double W = std::max(L.s1 - L.s0, 0.5), mxs = 0.5 * (x0 + x1), mys = 0.5 * (y0 + y1);
-      const double dx = x1 - x0, dy = y1 - y0;
-      L.sn = W;
-      L.sx = W * mxs;
-      L.sy = W * mys;
-      L.sxx = W * (mxs * mxs + dx * dx / 12);
-      L.sxy = W * (mxs * mys + dx * dy / 12);
-      L.syy = W * (mys * mys + dy * dy / 12);
-    }
+    Cand* L = new_cand(nx, ny, (A.c - B.c) / nl, std::fabs(a0 - bl) <= tol ? 0.5 * (a0 + bl) : std::max(a0, bl),
+                       std::fabs(a1 - bh) <= tol ? 0.5 * (a1 + bh) : std::min(a1, bh));
+    if (L == nullptr) break;
+    L->width = d;
+    L->wexp = w;
+    L->weight = std::max(P.hi - P.lo, 1.0);
+    L->green[0] = A.green;
+    L->green[1] = B.green;
   }
   thin_candidates(cam, occluders, n_occluders);
   stats_.line_candidates = n_cands_;

@@ -312,8 +312,9 @@ class LineDetector {
   void find_arcs(int ci, int first_piece, const Camera& cam);
   void pair_pieces(const Camera& cam);
   void thin_candidates(const Camera& cam, const ImageBox* occluders, int n_occluders);
+  Cand* new_cand(double nx, double ny, double c, double s0, double s1);
   bool ring_partner(const Camera& cam, double gx, double gy, const Cand& X) const;
-  bool thin_segment(const Camera& cam, double C, const float* q, int n, int scan, int ccap);
+  bool thin_segment(const Camera& cam, double C, const float* q, int n, int scan);
   bool ridge_near(double u, double v) const;
   void build_lines(const Camera& cam, const ImageBox* occluders, int n_occluders);
   void find_corners(const Camera& cam);
