@@ -40,6 +40,20 @@ def test_score_lines_counts_only_the_scored_range():
     assert s["endpoint_error_px"] == pytest.approx(0.5)
 
 
+def test_an_unscored_detection_takes_no_true_line():
+    # A 6 px detection on a true line is neither a hit nor a false positive: the true line it lies on
+    # is not found by it, and it does not take the line from the scored detection that matches it less
+    # closely (which would then count as a false positive).
+    t = line(10, 50, 20, 50)
+    short = line(12, 50, 18, 50)
+    longer = line(10, 51.5, 20, 51.5)
+    s = score_lines([({"lines": [t]}, {"lines": [short]})])
+    assert (s["true"], s["matched"], s["detected"]) == (1, 0, 0)
+    s = score_lines([({"lines": [t]}, {"lines": [short, longer]})])
+    assert (s["true"], s["matched"], s["detected"]) == (1, 1, 1)
+    assert s["precision"] == 1.0 and s["endpoint_error_px"] == pytest.approx(1.5)
+
+
 def test_score_corners_and_circle():
     truth = {"corners": [{"type": "L", "image": [50, 50], "robot": [800.0, 0.0], "heading": 1.0},
                          {"type": "T", "image": [150, 60], "robot": [1400.0, 200.0], "heading": 0.0}]}

@@ -135,6 +135,8 @@ def score_lines(pairs: list[tuple[dict, dict]]) -> dict:
         D = det.get("lines", [])
         cand = []
         for i, dl in enumerate(D):
+            if not _line_counts(dl):
+                continue  # neither a hit nor a false positive, so it takes no true line from one
             for j, tl in enumerate(T):
                 m = line_match(dl, tl)
                 if m is not None:
