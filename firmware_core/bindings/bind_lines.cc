@@ -60,6 +60,7 @@ const Field kFields[] = {
     {"line_merge_gap_mm", &cmdash::LineParams::line_merge_gap_mm, nullptr},
     {"hidden_split_px", &cmdash::LineParams::hidden_split_px, nullptr},
     {"min_visible_px", &cmdash::LineParams::min_visible_px, nullptr},
+    {"past_robot_ridge", &cmdash::LineParams::past_robot_ridge, nullptr},
     {"ring_check_min_white", &cmdash::LineParams::ring_check_min_white, nullptr},
     {"ring_check_min_samples", nullptr, &cmdash::LineParams::ring_check_min_samples},
     {"occluded_fraction", &cmdash::LineParams::occluded_fraction, nullptr},

@@ -882,6 +882,7 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
   }
   const double C = yw - sg / static_cast<double>(ng);
   const double sigma = sd / static_cast<double>(nd) * 0.8862;
+  green_y_ = sg / static_cast<double>(ng);
   stats_.thin_contrast = static_cast<float>(C);
   stats_.thin_noise = static_cast<float>(sigma);
   if (C < 4.0 * sigma || C < 4.0) return;  // white hardly brighter than the noise: no width to measure
@@ -2522,10 +2523,126 @@ void LineDetector::split_hidden(const Camera& cam, const ImageBox* occluders, in
   }
 }
 
+double LineDetector::luma_at(double u, double v) const {
+  // Bilinear Y at (u, v), pixel centres at integers, clamped to the image.
+  const ImageView& Y = *luma_;
+  u = std::clamp(u, 0.0, width_ - 1.0);
+  v = std::clamp(v, 0.0, height_ - 1.0);
+  const int x = static_cast<int>(u), y = static_cast<int>(v);
+  const int x1 = std::min(x + 1, width_ - 1), y1 = std::min(y + 1, height_ - 1), ch = Y.channels;
+  const double fx = u - x, fy = v - y;
+  const std::uint8_t* r0 = Y.row(y);
+  const std::uint8_t* r1 = Y.row(y1);
+  return (1 - fy) * ((1 - fx) * r0[x * ch] + fx * r0[x1 * ch]) + fy * ((1 - fx) * r1[x * ch] + fx * r1[x1 * ch]);
+}
+
+void LineDetector::continue_past_robots(const Camera& cam, const ImageBox* occluders, int n_occluders) {
+  // A line that ends at a robot's box goes on behind the robot, and is seen again between its legs and
+  // just past it, in pieces often too short to be found alone, and merged in the class map with the legs'
+  // white. Along the line's own centre line, onwards through the box and a line length past it, a piece
+  // is where the middle is white (the class map) and a ridge in Y: brighter than the Y either side of the
+  // line's projected width by past_robot_ridge contrasts (the legs' white is the robot's, in its shade; a
+  // leg in front of the line is as bright at the middle as beside it). The sides are white or carpet,
+  // not the robot's colours. Each piece at least min_visible_px long that no line found already covers
+  // is reported, as a continuation of the line.
+  const double C = stats_.thin_contrast;
+  if (luma_ == nullptr || n_occluders <= 0 || p_.past_robot_ridge <= 0 || C <= 0 || green_y_ <= 0) return;
+  const int cap = static_cast<int>(lines_.size());
+  const int n0 = n_lines_;
+  auto set_end = [&](LinePercept& P, int k, double u, double v) {
+    P.image[k][0] = static_cast<float>(u);
+    P.image[k][1] = static_cast<float>(v);
+    double x = 0, y = 0;
+    if (!ground(cam, u, v, &x, &y)) P.has_robot = false;
+    P.robot[k][0] = static_cast<float>(x);
+    P.robot[k][1] = static_cast<float>(y);
+  };
+  for (int i = 0; i < n0; ++i) {
+    const LinePercept L = lines_[i];
+    const double du = L.image[1][0] - L.image[0][0], dv = L.image[1][1] - L.image[0][1];
+    const double len = len2(du, dv);
+    if (len < p_.min_line_px) continue;
+    const double tu = du / len, tv = dv / len, nu = -tv, nv = tu;
+    const double wl = std::max(static_cast<double>(L.expected_width_px), 1.0);
+    for (int e = 0; e < 2; ++e) {
+      const double eu = L.image[e][0], ev = L.image[e][1];
+      const double sg = e == 0 ? -1.0 : 1.0;  // onwards from this end
+      const double reach = std::max(3.0, wl + 1.0);
+      int q = -1;
+      for (int k = 0; k < n_occluders && q < 0; ++k)
+        if (inside(occluders[k], eu + sg * reach * tu, ev + sg * reach * tv, 1.0)) q = k;
+      if (q < 0) continue;
+      const ImageBox& B = occluders[q];
+      // How far the centre line runs on in the box grown by a line length, from this end.
+      double smax = 0;
+      for (double s = 1.0; s < 400; s += 1.0) {
+        const double u = eu + sg * s * tu, v = ev + sg * s * tv;
+        if (u < 0 || v < 0 || u > width_ - 1 || v > height_ - 1) break;
+        if (!inside(B, u, v, p_.min_line_px)) {
+          if (s > reach + 1) break;
+          continue;
+        }
+        smax = s;
+      }
+      constexpr double kStep = 0.5;
+      double run0 = -1, last = -1;
+      bool extended = false;  // only the first piece may continue the line itself
+      for (double s = 1.0; s <= smax + 2.0; s += kStep) {
+        bool seen = false;
+        const double u = eu + sg * s * tu, v = ev + sg * s * tv;
+        double w;
+        const std::uint8_t cc = code_at(u, v);
+        // The middle is white, or, for a line under thin_max_width_px, mixed (white, unknown or carpet).
+        if (s <= smax && cc != kOther && cc != kVoid && projected_line_width(cam, u, v, tu, tv, p_.line_width_mm, &w) &&
+            w >= p_.thin_min_width_px && (cc == kWhite || w < p_.thin_max_width_px)) {
+          const double o = 0.5 * std::max(w, 1.0) + 1.5;
+          const std::uint8_t c1 = code_at(u + o * nu, v + o * nv), c2 = code_at(u - o * nu, v - o * nv);
+          if (c1 != kOther && c1 != kVoid && c2 != kOther && c2 != kVoid) {
+            const double ym = luma_at(u, v);
+            const double side = std::max(luma_at(u + o * nu, v + o * nv), luma_at(u - o * nu, v - o * nv));
+            seen = ym - side >= p_.past_robot_ridge * C * std::min(w, 1.0);
+          }
+        }
+        if (seen) {
+          if (run0 < 0) run0 = s;
+          last = s;
+          continue;
+        }
+        if (run0 < 0 || s - last <= 1.0 + 1e-9) continue;  // a gap of a pixel or less does not end a piece
+        const bool run0_first = run0 <= 1.0 + kStep + 1e-9 && !extended;
+        extended = true;
+        const double a = run0 - 0.5 * kStep, b = last + 0.5 * kStep;
+        run0 = -1;
+        if (b - a < p_.min_visible_px) continue;
+        // Already found (the line beyond the robot, long enough alone)?
+        const double mu = eu + sg * 0.5 * (a + b) * tu, mv = ev + sg * 0.5 * (a + b) * tv;
+        if (on_other_line(L, mu, mv)) continue;
+        if (run0_first) {
+          // Seen from the line's end on: no gap, so the line itself goes on (in front of the robot).
+          set_end(lines_[i], e, eu + sg * b * tu, ev + sg * b * tv);
+          continue;
+        }
+        if (n_lines_ >= cap) {
+          stats_.overflow_lines = true;
+          return;
+        }
+        lid_[n_lines_] = lid_[i];
+        lparent_[n_lines_] = lid_[i];
+        LinePercept& P = lines_[n_lines_++];
+        P = L;
+        P.has_robot = true;
+        P.pieces = 1;
+        for (int k = 0; k < 2; ++k) set_end(P, k, eu + sg * (k == 0 ? a : b) * tu, ev + sg * (k == 0 ? a : b) * tv);
+      }
+    }
+  }
+}
+
 LineStatus LineDetector::detect(const ImageView& classmap, const LineClasses& classes, const Camera& cam,
                                 const ImageBox* occluders, int n_occluders, const ImageView* luma) {
   const LineStatus s = prepare(classmap, classes, cam);
   luma_ = nullptr;
+  green_y_ = 0;
   occ_ = occluders;
   n_occ_ = occluders != nullptr ? n_occluders : 0;
   if (s != LineStatus::Ok) return s;
@@ -2554,6 +2671,7 @@ LineStatus LineDetector::detect(const ImageView& classmap, const LineClasses& cl
   find_corners(cam);
   add_x_corners(cam);
   split_hidden(cam, occluders, n_occluders);
+  continue_past_robots(cam, occluders, n_occluders);
   return LineStatus::Ok;
 }
 
@@ -2562,6 +2680,7 @@ LineStatus LineDetector::detect_from_borders(const ImageView& classmap, const Li
                                              const ImageBox* occluders, int n_occluders) {
   const LineStatus s = prepare(classmap, classes, cam);
   luma_ = nullptr;
+  green_y_ = 0;
   occ_ = occluders;
   n_occ_ = occluders != nullptr ? n_occluders : 0;
   if (s != LineStatus::Ok) return s;
@@ -2600,6 +2719,7 @@ LineStatus LineDetector::detect_from_borders(const ImageView& classmap, const Li
   build_lines(cam, occluders, n_occluders);
   find_corners(cam);
   split_hidden(cam, occluders, n_occluders);
+  continue_past_robots(cam, occluders, n_occluders);
   return LineStatus::Ok;
 }
 

@@ -459,6 +459,77 @@ TEST(Lines, LegsInFrontOfALineCutItIntoTheSeenPieces) {
   EXPECT_TRUE(spans);
 }
 
+TEST(Lines, ALineGoingOnBehindARobotIsSeenBetweenItsLegs) {
+  // A line runs into a robot's box and on behind it, seen in the 6 px gaps between its legs below its
+  // white underside. In the class map the line's white there is one with the robot's (no far border to
+  // pair); in Y the robot's white is in its own shade. Along the line's centre line its pieces are where
+  // Y shows the paint brighter than either side; none is reported across a leg. Without the frame's Y,
+  // without the box, or with the search off there are none.
+  const cmdash::Camera cam = ers7(220, 0.5, 0.15);
+  auto m = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
+  auto y = render_y(cam, {500}, 2.0, 11);
+  const int legs[4] = {100, 112, 124, 136};  // each 6 px wide; the line is seen between them
+  auto at = [](int u, int v) { return static_cast<std::size_t>(v) * kW + u; };
+  int vtop = kH, vbot = 0;
+  for (int u = 100; u < 142; ++u) {
+    const int vl = row_of_line(cam, 500, u);
+    ASSERT_GE(vl, 20);
+    int top = vl;  // the line's top row in this column
+    while (top > 0 && m[at(u, top - 1)] == kWhite) --top;
+    const bool leg = (u - 100) % 12 < 6;
+    // The underside down to the line; a leg on down past it (its foot nearer than the line).
+    for (int v = vl - 18; v <= (leg ? std::min(vl + 6, kH - 1) : top - 1); ++v) {
+      m[at(u, v)] = kWhite;
+      y[at(u, v)] = 130;
+    }
+    vtop = std::min(vtop, vl - 18);
+    vbot = std::max(vbot, vl + 6);
+  }
+  repaint_line(m, cam, 500, 142, kW - 1, kGreen);  // the line is hidden past the last leg (the robot's body)
+  for (int u = 142; u < kW; ++u)
+    for (int v = 0; v < kH; ++v)
+      if (m[static_cast<std::size_t>(v) * kW + u] == kGreen && y[static_cast<std::size_t>(v) * kW + u] > 120)
+        y[static_cast<std::size_t>(v) * kW + u] = 80;
+  const cmdash::ImageBox box{98, vtop - 12, 150, vbot};
+  const cmdash::ImageView yv = cmdash::make_view(y.data(), kW, kH, 1);
+  auto gap_pieces = [](const cmdash::LineDetector& d) { return lines_between(d, 104.5, 136.5); };
+  auto across_a_leg = [&](const cmdash::LineDetector& d) {
+    for (int k = 0; k < d.num_lines(); ++k)
+      for (const int u0 : legs) {
+        const cmdash::LinePercept& L = d.lines()[k];
+        if (std::min(L.image[0][0], L.image[1][0]) < u0 + 1 && std::max(L.image[0][0], L.image[1][0]) > u0 + 5)
+          return true;
+      }
+    return false;
+  };
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1, &yv), cmdash::LineStatus::Ok);
+  EXPECT_EQ(gap_pieces(det), 3);
+  EXPECT_FALSE(across_a_leg(det));
+  for (int k = 0; k < det.num_lines(); ++k)
+    for (int e = 0; e < 2; ++e)
+      EXPECT_LT(image_dist_to_ground_line(cam, det.lines()[k].image[e], 500, -1000, 500, 1000), 0.5);
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1), cmdash::LineStatus::Ok);
+  EXPECT_EQ(gap_pieces(det), 0);
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, nullptr, 0, &yv), cmdash::LineStatus::Ok);
+  EXPECT_EQ(gap_pieces(det), 0);
+  cmdash::LineParams off;
+  off.past_robot_ridge = 0;
+  cmdash::LineDetector never(off);
+  ASSERT_TRUE(never.init(kW, kH));
+  ASSERT_EQ(never.detect(view(m), kClasses, cam, &box, 1, &yv), cmdash::LineStatus::Ok);
+  EXPECT_EQ(gap_pieces(never), 0);
+  // The robot's white as bright as the paint (lit, not shaded): no ridge, no piece.
+  for (int u = 100; u < 142; ++u) {
+    const int vl = row_of_line(cam, 500, u);
+    for (int v = vl - 18; v <= std::min(vl + 6, kH - 1); ++v)
+      if (y[at(u, v)] == 130) y[at(u, v)] = 170;
+  }
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1, &yv), cmdash::LineStatus::Ok);
+  EXPECT_EQ(gap_pieces(det), 0);
+}
+
 TEST(Lines, PiecesOfACentreCircleNotFoundAreNotLines) {
   // A centre circle without its halfway line (the circle stage needs it), seen low and flat: some of its
   // pieces are straight in the image, but the rest of the ring is where a circle touching them runs.

@@ -59,6 +59,8 @@ struct LineParams {
   double hidden_split_px = 2.0;         // a line is cut where this much of its middle in a row is hidden by
                                         //   something standing on it (robot legs, the ball); 0: never cut
   double min_visible_px = 4.0;          // pieces of a cut line shorter than this are dropped
+  double past_robot_ridge = 0.25;       // a line's piece between a robot's legs: its middle this many contrasts
+                                        //   brighter than both sides (the legs' white, carpet); 0: not searched
   double ring_check_min_white = 0.6;    // a line is a piece of an unfound centre circle when this much of the
   int ring_check_min_samples = 8;       //   ring touching it (at least this many samples in view) is white; 0: off
   // Corners.
@@ -285,6 +287,7 @@ class LineDetector {
   std::vector<int> tnext_;            // next sample of the same chain, -1 at its end
   std::vector<float> tpts_;           // one chain's samples in order
   const ImageView* luma_ = nullptr;
+  double green_y_ = 0;                // the carpet's mean Y this frame (with stats_.thin_contrast; 0: not measured)
   ImageView cm_;
   LineClasses cls_;
   std::vector<LinePercept> lines_;
@@ -324,6 +327,8 @@ class LineDetector {
                       int* in_view) const;
   void add_x_corners(const Camera& cam);
   void split_hidden(const Camera& cam, const ImageBox* occluders, int n_occluders);
+  void continue_past_robots(const Camera& cam, const ImageBox* occluders, int n_occluders);
+  double luma_at(double u, double v) const;
   bool ring_piece(const Camera& cam, const LinePercept& L) const;
   bool on_other_line(const LinePercept& self, double u, double v) const;
   void drop_ring_pieces(const Camera& cam);
