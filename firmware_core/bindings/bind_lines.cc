@@ -54,6 +54,7 @@ const Field kFields[] = {
     {"min_collinear_px", &cmdash::LineParams::min_collinear_px, nullptr},
     {"short_corner_lines", nullptr, &cmdash::LineParams::short_corner_lines},
     {"short_occluded_lines", nullptr, &cmdash::LineParams::short_occluded_lines},
+    {"edge_lines", nullptr, &cmdash::LineParams::edge_lines},
     {"thin_ring_partner", nullptr, &cmdash::LineParams::thin_ring_partner},
     {"line_merge_offset_px", &cmdash::LineParams::line_merge_offset_px, nullptr},
     {"line_merge_gap_widths", &cmdash::LineParams::line_merge_gap_widths, nullptr},

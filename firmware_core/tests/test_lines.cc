@@ -530,6 +530,50 @@ TEST(Lines, ALineGoingOnBehindARobotIsSeenBetweenItsLegs) {
   EXPECT_EQ(gap_pieces(det), 0);
 }
 
+TEST(Lines, ALineCutLengthwiseByTheImageEdgeIsFoundFromItsOneBorder) {
+  // A line across the image at its bottom edge: its near border is beyond the edge, its centre line
+  // just in view. Its one border, carpet outside and white reaching the edge, is the line. The same
+  // white band bordering a robot's colours, or seen for under half its width (the centre line out of
+  // view), is no line; with the rule off there is none.
+  const cmdash::Camera cam = ers7(220, 0.6, 0.0);
+  // The ground line x = x0 whose centre runs through row kH - 2 in the image's middle column.
+  double x0 = 0;
+  for (double x = 150; x < 1000 && x0 == 0; x += 0.5)
+    if (row_of_line(cam, x, kW / 2) == kH - 2) x0 = x;
+  ASSERT_GT(x0, 0);
+  auto band = [&](double x, double) { return std::fabs(x - x0) < 12.5 ? kWhite : kGreen; };
+  auto m = render(cam, band);
+  auto near_x0 = [&](const cmdash::LineDetector& d) { return lines_near_x(d, x0, 30); };
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  ASSERT_EQ(near_x0(det), 1);
+  for (int e = 0; e < 2; ++e)
+    EXPECT_LT(image_dist_to_ground_line(cam, det.lines()[0].image[e], x0, -1000, x0, 1000), 1.0);
+  cmdash::LineParams off;
+  off.edge_lines = 0;
+  cmdash::LineDetector never(off);
+  ASSERT_TRUE(never.init(kW, kH));
+  ASSERT_EQ(never.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(near_x0(never), 0);
+  // 40 px of the band with a robot's red over a third of its border (a robot's white cut by the edge,
+  // its coloured parts beside it): no line.
+  auto robot = m;
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      std::uint8_t& c = robot[static_cast<std::size_t>(v) * kW + u];
+      if (c == kWhite && (u < 90 || u > 129)) c = kGreen;
+      if (c == kGreen && u >= 90 && u < 103 && v >= kH - 10 && robot[static_cast<std::size_t>(v + 1) * kW + u] != kGreen)
+        c = kRed;
+    }
+  ASSERT_EQ(det.detect(view(robot), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(near_x0(det), 0);
+  // The band 8 mm nearer: under half its width in view.
+  auto nearer = render(cam, [&](double x, double) { return std::fabs(x - (x0 - 8)) < 12.5 ? kWhite : kGreen; });
+  ASSERT_EQ(det.detect(view(nearer), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(lines_near_x(det, x0 - 8, 30), 0);
+}
+
 TEST(Lines, PiecesOfACentreCircleNotFoundAreNotLines) {
   // A centre circle without its halfway line (the circle stage needs it), seen low and flat: some of its
   // pieces are straight in the image, but the rest of the ring is where a circle touching them runs.

@@ -51,6 +51,7 @@ struct LineParams {
                                      //   is kept down to this; 0: never
   int short_corner_lines = 1;        // ...and so is one making a field corner with a longer one; 0: never
   int short_occluded_lines = 1;      // ...and one that ends at something standing on it (robot, ball); 0: never
+  int edge_lines = 1;                // a line cut lengthwise by the image edge, from its one border; 0: off
   // Merging collinear line candidates (pieces broken by crossings or noise).
   double line_merge_offset_px = 1.0;    // ends within max(this, half a line width) of the joint line
   double line_merge_gap_widths = 3.0;   // a gap of up to this many line widths (+ 4 px) is bridged...
@@ -315,6 +316,7 @@ class LineDetector {
   void find_arcs(int ci, int first_piece, const Camera& cam);
   void pair_pieces(const Camera& cam);
   void thin_candidates(const Camera& cam, const ImageBox* occluders, int n_occluders);
+  void edge_candidates(const Camera& cam);
   Cand* new_cand(double nx, double ny, double c, double s0, double s1);
   bool ring_partner(const Camera& cam, double gx, double gy, const Cand& X) const;
   bool thin_segment(const Camera& cam, double C, const float* q, int n, int scan);
