@@ -56,6 +56,7 @@ const Field kFields[] = {
     {"short_occluded_lines", nullptr, &cmdash::LineParams::short_occluded_lines},
     {"edge_lines", nullptr, &cmdash::LineParams::edge_lines},
     {"thin_ring_partner", nullptr, &cmdash::LineParams::thin_ring_partner},
+    {"ring_partner_flanks", nullptr, &cmdash::LineParams::ring_partner_flanks},
     {"line_merge_offset_px", &cmdash::LineParams::line_merge_offset_px, nullptr},
     {"line_merge_gap_widths", &cmdash::LineParams::line_merge_gap_widths, nullptr},
     {"line_merge_gap_mm", &cmdash::LineParams::line_merge_gap_mm, nullptr},

@@ -1168,6 +1168,7 @@ bool LineDetector::ring_partner(const Camera& cam, double gx, double gy, const C
     const double sgn = hyp == 0 ? -1.0 : 1.0;  // 0: the piece is the far half (centre nearer)
     const double ox = gx + sgn * R * rx, oy = gy + sgn * R * ry;
     int judged = 0, seen = 0;
+    int flank_judged[2] = {0, 0}, flank_seen[2] = {0, 0};  // the outer samples either side (k <= -3, k >= 3)
     for (int k = -4; k <= 4; ++k) {
       // The other half: around the direction from the centre back towards the piece's opposite side.
       const double a = std::atan2(sgn * ry, sgn * rx) + k * (kPi / 12);
@@ -1208,7 +1209,16 @@ bool LineDetector::ring_partner(const Camera& cam, double gx, double gy, const C
       if (explained) continue;
       ++judged;
       seen += white;
+      if (k <= -3 || k >= 3) {
+        ++flank_judged[k > 0];
+        flank_seen[k > 0] += white;
+      }
     }
+    // Where the half's flanks are judged, each shows it: the half bends there, which a straight far line
+    // lying along the half's middle does not.
+    if (p_.ring_partner_flanks != 0 && flank_judged[0] > 0 && flank_judged[1] > 0 &&
+        (flank_seen[0] == 0 || flank_seen[1] == 0))
+      continue;
     if (judged >= 4 && 2 * seen >= judged) return true;
   }
   return false;

@@ -753,6 +753,31 @@ TEST(Lines, AShortFarThinLineWithoutTheRestOfARingIsALine) {
   ASSERT_TRUE(always.init(kW, kH));
   ASSERT_EQ(always.detect(view(m2), kClasses, cam, nullptr, 0, &a2), cmdash::LineStatus::Ok);
   EXPECT_EQ(far_lines(always), 0);
+  // A faint straight line (a third of the paint's contrast: ridge samples, but too faint for a line
+  // itself) where the near half of a ring would run, the piece its far half, lies along that half's
+  // middle, not on its bending flanks: the piece is still a line. Without the flanks' check the faint
+  // line passes for the ring.
+  {
+    const double xb = xl - 360;
+    auto with = render_y_fn(
+        cam, [&](double x, double y) { return piece(x, y) || std::fabs(x - 600) < 12.5 || std::fabs(x - xb) < 12.5; },
+        2.0, 3);
+    std::vector<std::uint8_t> faint(alone2.size());
+    for (std::size_t k = 0; k < faint.size(); ++k) faint[k] = static_cast<std::uint8_t>(alone2[k] + (with[k] - alone2[k]) / 3);
+    const cmdash::ImageView fv = cmdash::make_view(faint.data(), kW, kH, 1);
+    auto piece_lines = [&](const cmdash::LineDetector& d) { return lines_near_x(d, xl, 60); };
+    p.thin_ring_partner = 1;
+    p.ring_partner_flanks = 1;
+    cmdash::LineDetector flanks(p);
+    ASSERT_TRUE(flanks.init(kW, kH));
+    ASSERT_EQ(flanks.detect(view(m2), kClasses, cam, nullptr, 0, &fv), cmdash::LineStatus::Ok);
+    EXPECT_EQ(piece_lines(flanks), 1);
+    p.ring_partner_flanks = 0;
+    cmdash::LineDetector middle(p);
+    ASSERT_TRUE(middle.init(kW, kH));
+    ASSERT_EQ(middle.detect(view(m2), kClasses, cam, nullptr, 0, &fv), cmdash::LineStatus::Ok);
+    EXPECT_EQ(piece_lines(middle), 0);
+  }
 }
 
 TEST(Lines, WithNoWhiteButARobotsThePaintIsItsLitWhite) {
