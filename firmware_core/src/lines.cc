@@ -1501,7 +1501,10 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
           const std::uint8_t cde = code_at(px + sg * o * X.nx, py + sg * o * X.ny);
           if (cde == kUnknown || (cde == kWhite && o < hwid + 1.5)) continue;
           if (cde == kVoid) break;
-          if (cde == kOther) {  // a robot or the ball standing beside the line hides the carpet there
+          // A robot or the ball standing beside the line hides the carpet there (inside a robot's box, its
+          // white legs too: the same carpet-up-to-a-leg the border check allows, step 5).
+          if (cde == kOther ||
+              (cde == kWhite && in_box(px + sg * o * X.nx, py + sg * o * X.ny))) {
             ++hidden[side];
             break;
           }

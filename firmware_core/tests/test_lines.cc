@@ -574,6 +574,47 @@ TEST(Lines, ALineCutLengthwiseByTheImageEdgeIsFoundFromItsOneBorder) {
   EXPECT_EQ(lines_near_x(det, x0 - 8, 30), 0);
 }
 
+TEST(Lines, LegsStandingBehindALineHideItsCarpetNotItsPaint) {
+  // Six legs stand just behind a line 100 px long, their white reaching down to its far border along
+  // half of its length: the line is seen whole, but the carpet beyond its far border is hidden by them.
+  // In the robot's box that carpet is not judged, and the line stays; without the box the legs' white
+  // beside it is judged as missing carpet, and the line (merged from the pieces between the legs) is
+  // dropped.
+  const cmdash::Camera cam = ers7(220, 0.5, 0.15);
+  auto m = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
+  auto at = [](int u, int v) { return static_cast<std::size_t>(v) * kW + u; };
+  repaint_line(m, cam, 500, 0, 51, kGreen);
+  repaint_line(m, cam, 500, 152, kW - 1, kGreen);
+  int vtop = kH, vbot = 0;
+  for (int k = 0; k < 6; ++k)
+    for (int u = 60 + 16 * k; u < 68 + 16 * k; ++u) {
+      const int vl = row_of_line(cam, 500, u);
+      ASSERT_GE(vl, 24);
+      int top = vl;
+      while (top > 0 && m[at(u, top - 1)] == kWhite) --top;
+      for (int v = vl - 20; v < top; ++v) m[at(u, v)] = kWhite;
+      vtop = std::min(vtop, vl - 20);
+      vbot = std::max(vbot, vl + 4);
+    }
+  const cmdash::ImageBox box{56, vtop - 10, 156, vbot};
+  auto spans_legs = [&](const cmdash::LineDetector& d) {
+    int n = 0;
+    for (int k = 0; k < d.num_lines(); ++k) {
+      const cmdash::LinePercept& L = d.lines()[k];
+      n += std::min(L.image[0][0], L.image[1][0]) < 60 && std::max(L.image[0][0], L.image[1][0]) > 130 &&
+           image_dist_to_ground_line(cam, L.image[0], 500, -1000, 500, 1000) < 0.5 &&
+           image_dist_to_ground_line(cam, L.image[1], 500, -1000, 500, 1000) < 0.5;
+    }
+    return n;
+  };
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1), cmdash::LineStatus::Ok);
+  EXPECT_EQ(spans_legs(det), 1);
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(spans_legs(det), 0);
+}
+
 TEST(Lines, PiecesOfACentreCircleNotFoundAreNotLines) {
   // A centre circle without its halfway line (the circle stage needs it), seen low and flat: some of its
   // pieces are straight in the image, but the rest of the ring is where a circle touching them runs.
