@@ -1576,6 +1576,29 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
     Cand& X = cands_[i];
     X.keep = 0;
     if (!X.alive) continue;
+    {
+      // Where the line is projected under thin_min_width_px wide it is not seen (the visibility limit;
+      // an aliased far line still shows there as a row of whole pixels): an end beyond it is clipped
+      // back to it, a line beyond it at both ends is dropped.
+      auto wide = [&](double s) {
+        double w;
+        return projected_line_width(cam, s * X.tx + X.c * X.nx, s * X.ty + X.c * X.ny, X.tx, X.ty, p_.line_width_mm, &w) &&
+               w >= p_.thin_min_width_px;
+      };
+      const bool w0 = wide(X.s0), w1 = wide(X.s1);
+      if (!w0 && !w1) {
+        X.alive = false;
+        continue;
+      }
+      if (!w0 || !w1) {
+        double lo = w0 ? X.s0 : X.s1, hi = w0 ? X.s1 : X.s0;  // lo wide enough, hi not
+        for (int it = 0; it < 10; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          (wide(mid) ? lo : hi) = mid;
+        }
+        (w0 ? X.s1 : X.s0) = lo;
+      }
+    }
     // A line under a pixel wide needs more length to stand out from chance alignments of speckle.
     const double min_len = X.wexp < 1.0 ? p_.thin_line_length_factor * p_.min_line_px : p_.min_line_px;
     const double len = X.s1 - X.s0;

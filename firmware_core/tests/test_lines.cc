@@ -615,6 +615,54 @@ TEST(Lines, LegsStandingBehindALineHideItsCarpetNotItsPaint) {
   EXPECT_EQ(spans_legs(det), 0);
 }
 
+TEST(Lines, AnAliasedFarLineStopsWhereItIsUnderHalfAPixelWide) {
+  // A far line across the field seen panned, rendered without antialiasing (a pixel is paint when its
+  // centre's ray meets the paint): a row of whole white pixels all across the image, though the 25 mm
+  // strip is projected under 0.5 px wide over part of it (the visibility limit). The line is reported
+  // only where it is projected at least thin_min_width_px wide; with the limit at 0 it runs on.
+  const cmdash::Camera cam = ers7(220, 0.3, 0.45);
+  const double x0 = 1450;
+  std::vector<std::uint8_t> m(static_cast<std::size_t>(kW) * kH, 9);
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      double x, y;
+      if (cam.ground_point(u, v, &x, &y)) m[static_cast<std::size_t>(v) * kW + u] = std::fabs(x - x0) < 12.5 ? kWhite : kGreen;
+    }
+  // The far line's one percept: its length, and its ends' projected widths (along it).
+  auto far_line = [&](const cmdash::LineDetector& d, double* len, double* wmin) {
+    int n = 0;
+    for (int k = 0; k < d.num_lines(); ++k) {
+      const cmdash::LinePercept& L = d.lines()[k];
+      if (std::fabs(L.robot[0][0] - x0) > 150 || std::fabs(L.robot[1][0] - x0) > 150) continue;
+      ++n;
+      const double du = L.image[1][0] - L.image[0][0], dv = L.image[1][1] - L.image[0][1];
+      *len = std::hypot(du, dv);
+      *wmin = 1e9;
+      for (int e = 0; e < 2; ++e) {
+        double w = 0;
+        EXPECT_TRUE(cmdash::projected_line_width(cam, L.image[e][0], L.image[e][1], du / *len, dv / *len, 25, &w));
+        *wmin = std::min(*wmin, w);
+      }
+    }
+    return n;
+  };
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  double len = 0, wmin = 0;
+  ASSERT_EQ(far_line(det, &len, &wmin), 1);
+  EXPECT_NEAR(wmin, 0.5, 0.01);  // clipped where it reaches the limit
+  cmdash::LineParams p;
+  p.thin_min_width_px = 0;
+  cmdash::LineDetector all(p);
+  ASSERT_TRUE(all.init(kW, kH));
+  ASSERT_EQ(all.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  double len2 = 0, wmin2 = 0;
+  ASSERT_EQ(far_line(all, &len2, &wmin2), 1);
+  EXPECT_LT(wmin2, 0.45);
+  EXPECT_GT(len2, len + 5);
+}
+
 TEST(Lines, PiecesOfACentreCircleNotFoundAreNotLines) {
   // A centre circle without its halfway line (the circle stage needs it), seen low and flat: some of its
   // pieces are straight in the image, but the rest of the ring is where a circle touching them runs.
