@@ -221,3 +221,28 @@ def test_a_line_too_thin_for_the_class_map_is_found_on_y(cam):
     assert len(detect_lines(m, cam, CANONICAL_CLASSES, frame=yuv)["lines"]) == 1
     with pytest.raises(ValueError):
         detect_lines(m, cam, CANONICAL_CLASSES, frame=yuv[:80])
+
+
+def test_a_near_piece_of_the_ring_bending_on_the_ground_is_no_line():
+    # A rendered frame (the field renderer, its own label mask as the class map) looking down at the
+    # centre circle from inside it: a stretch of the ring near the image edge is straight enough in the
+    # image to pair as a line, but on the ground its middle bends by the ring's sagitta. With the bend
+    # check it is dropped; the halfway line stays found either way.
+    from cmdash_tools.evaluate.vision import line_match
+    from cmdash_tools.model import load_field
+    from cmdash_tools.synth.field import frame_rng, render_frame
+    from cmdash_tools.synth.render import FieldRenderer
+
+    cam = load_camera()
+    _, mask, spec, truth, _ = render_frame(load_field(), cam, FieldRenderer(cam, 1), frame_rng(126, 58), None,
+                                           math.radians(3.0))
+    frame_cam = cam.with_pose(spec.T_robot_camera)
+    cm = np.ascontiguousarray(mask, np.uint8)
+
+    def split(params):
+        d = detect_lines(cm, frame_cam, CANONICAL_CLASSES, params=params)
+        hits = [dl for dl in d["lines"] if any(line_match(dl, tl) for tl in truth["lines"])]
+        return len(hits), len(d["lines"]) - len(hits)
+
+    assert split({"ring_bend_check": 0}) == (1, 1)
+    assert split(None) == (1, 0)

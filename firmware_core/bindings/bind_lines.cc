@@ -65,6 +65,7 @@ const Field kFields[] = {
     {"past_robot_ridge", &cmdash::LineParams::past_robot_ridge, nullptr},
     {"ring_check_min_white", &cmdash::LineParams::ring_check_min_white, nullptr},
     {"ring_check_min_samples", nullptr, &cmdash::LineParams::ring_check_min_samples},
+    {"ring_bend_check", nullptr, &cmdash::LineParams::ring_bend_check},
     {"occluded_fraction", &cmdash::LineParams::occluded_fraction, nullptr},
     {"corner_ground_angle_tol_deg", &cmdash::LineParams::corner_ground_angle_tol_deg, nullptr},
     {"corner_end_px", &cmdash::LineParams::corner_end_px, nullptr},

@@ -2476,12 +2476,86 @@ bool LineDetector::ring_piece(const Camera& cam, const LinePercept& L) const {
   return false;
 }
 
+bool LineDetector::curved_on_ground(const Camera& cam, const LinePercept& L) const {
+  // A near piece of the centre circle's ring can look straight in the image for 20-40 px, but on the
+  // ground its middle bends by the ring's sagitta (chord^2 / 8R, 15 mm over 150 mm), many times what the
+  // pixels resolve there. The white band's middle is measured across the line at 11 points (its two
+  // edges, the band as wide as the line: not at a crossing), put on the ground, and fitted with a
+  // parabola along the chord: when the ring's sagitta is at least 4 times the ground noise and the
+  // fitted bend at least half of it, the line is a piece of the ring.
+  if (p_.ring_bend_check == 0 || !L.has_robot || L.expected_width_px < 2.0) return false;
+  const double u0 = L.image[0][0], v0 = L.image[0][1];
+  const double du = L.image[1][0] - u0, dv = L.image[1][1] - v0;
+  const double len = len2(du, dv);
+  if (len < p_.min_line_px) return false;
+  const double tu = du / len, tv = dv / len, nu = -tv, nv = tu;
+  const double w = L.expected_width_px;
+  constexpr int kN = 11;
+  double gx[kN], gy[kN];
+  int n = 0;
+  for (int k = 0; k < kN; ++k) {
+    const double s = (k + 0.5) * len / kN;
+    const double pu = u0 + s * tu, pv = v0 + s * tv;
+    double wk;
+    if (code_at(pu, pv) != kWhite || !projected_line_width(cam, pu, pv, tu, tv, p_.line_width_mm, &wk)) continue;
+    double e[2];
+    bool ok = true;
+    for (int side = 0; side < 2 && ok; ++side) {
+      const double sg = side == 0 ? 1.0 : -1.0;
+      double o = 0.5;
+      while (o < 1.5 * wk + 3 && code_at(pu + sg * o * nu, pv + sg * o * nv) == kWhite) o += 0.5;
+      const std::uint8_t c = code_at(pu + sg * o * nu, pv + sg * o * nv);
+      ok = c == kGreen || c == kUnknown;
+      e[side] = o - 0.25;
+    }
+    // The band as wide as the line projected there (within a pixel and a quarter): not where another
+    // line joins it, nor where its edge is broken.
+    if (!ok || std::fabs(e[0] + e[1] - wk) > std::max(1.0, 0.25 * wk)) continue;
+    const double c = 0.5 * (e[0] - e[1]);
+    if (!ground(cam, pu + c * nu, pv + c * nv, &gx[n], &gy[n])) continue;
+    ++n;
+  }
+  if (n < 7) return false;
+  const double cx = gx[n - 1] - gx[0], cy = gy[n - 1] - gy[0];
+  const double lg = len2(cx, cy);
+  if (lg < 1e-6) return false;
+  // Along-chord position s and offset d of each point; least squares d = a + b s + c s^2.
+  double S[5] = {0, 0, 0, 0, 0}, T[3] = {0, 0, 0};
+  for (int k = 0; k < n; ++k) {
+    const double sx = gx[k] - gx[0], sy = gy[k] - gy[0];
+    const double s = (sx * cx + sy * cy) / lg / lg - 0.5;  // -0.5 .. 0.5
+    const double d = (sx * cy - sy * cx) / lg;
+    double sp = 1;
+    for (int q = 0; q < 5; ++q) {
+      S[q] += sp;
+      if (q < 3) T[q] += sp * d;
+      sp *= s;
+    }
+  }
+  // Solve the 3 x 3 normal equations (Cramer's rule).
+  const double A[3][3] = {{S[0], S[1], S[2]}, {S[1], S[2], S[3]}, {S[2], S[3], S[4]}};
+  auto det3 = [](const double M[3][3]) {
+    return M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+           M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]);
+  };
+  const double D = det3(A);
+  if (std::fabs(D) < 1e-12) return false;
+  double A2[3][3];
+  for (int r = 0; r < 3; ++r)
+    for (int q = 0; q < 3; ++q) A2[r][q] = q == 2 ? T[r] : A[r][q];
+  const double c2 = det3(A2) / D;             // d'' / 2 in units of the chord
+  const double bend = std::fabs(c2) * 0.25;   // sagitta of the fitted parabola over the chord (mm)
+  const double ring_sag = lg * lg / (8.0 * p_.circle_radius_mm);
+  const double noise = 0.35 * p_.line_width_mm / w;  // a third of a pixel across the line, on the ground
+  return ring_sag >= 4.0 * noise && bend >= 0.5 * ring_sag;
+}
+
 void LineDetector::drop_ring_pieces(const Camera& cam) {
   // Judged against all lines first (another line explains the white it crosses), then removed.
   std::uint64_t ring = 0;
   const int n = std::min(n_lines_, 64);
   for (int i = 0; i < n; ++i)
-    if (ring_piece(cam, lines_[i])) ring |= std::uint64_t{1} << i;
+    if (ring_piece(cam, lines_[i]) || curved_on_ground(cam, lines_[i])) ring |= std::uint64_t{1} << i;
   int keep = 0;
   for (int i = 0; i < n_lines_; ++i)
     if (i >= 64 || !(ring >> i & 1)) {

@@ -64,6 +64,7 @@ struct LineParams {
                                         //   brighter than both sides (the legs' white, carpet); 0: not searched
   double ring_check_min_white = 0.6;    // a line is a piece of an unfound centre circle when this much of the
   int ring_check_min_samples = 8;       //   ring touching it (at least this many samples in view) is white; 0: off
+  int ring_bend_check = 1;              // a line whose middle bends on the ground as the ring does is a piece of it; 0: off
   // Corners.
   double corner_ground_angle_tol_deg = 25.0;  // field corners are right angles on the ground
   double corner_end_px = 3.0;                 // intersection within max(this, line width + 1) of an end = "end"
@@ -333,6 +334,7 @@ class LineDetector {
   void continue_past_robots(const Camera& cam, const ImageBox* occluders, int n_occluders);
   double luma_at(double u, double v) const;
   bool ring_piece(const Camera& cam, const LinePercept& L) const;
+  bool curved_on_ground(const Camera& cam, const LinePercept& L) const;
   bool on_other_line(const LinePercept& self, double u, double v) const;
   void drop_ring_pieces(const Camera& cam);
   void drop_orphans();  // short lines kept for a line that was since dropped
