@@ -2481,9 +2481,9 @@ bool LineDetector::curved_on_ground(const Camera& cam, const LinePercept& L) con
   // ground its middle bends by the ring's sagitta (chord^2 / 8R, 15 mm over 150 mm), many times what the
   // pixels resolve there. The white band's middle is measured across the line at 11 points (its two
   // edges, the band as wide as the line: not at a crossing), put on the ground, and fitted with a
-  // parabola along the chord: when the ring's sagitta is at least 4 times the ground noise and the
-  // fitted bend at least half of it, the line is a piece of the ring.
-  if (p_.ring_bend_check == 0 || !L.has_robot || L.expected_width_px < 2.0) return false;
+  // parabola along the chord (at least 5 points measured): when the ring's sagitta is at least 4 times
+  // the ground noise and the fitted bend at least half of it, the line is a piece of the ring.
+  if (p_.ring_bend_check == 0 || !L.has_robot || L.expected_width_px < 1.0) return false;
   const double u0 = L.image[0][0], v0 = L.image[0][1];
   const double du = L.image[1][0] - u0, dv = L.image[1][1] - v0;
   const double len = len2(du, dv);
@@ -2515,7 +2515,7 @@ bool LineDetector::curved_on_ground(const Camera& cam, const LinePercept& L) con
     if (!ground(cam, pu + c * nu, pv + c * nv, &gx[n], &gy[n])) continue;
     ++n;
   }
-  if (n < 7) return false;
+  if (n < 5) return false;
   const double cx = gx[n - 1] - gx[0], cy = gy[n - 1] - gy[0];
   const double lg = len2(cx, cy);
   if (lg < 1e-6) return false;
