@@ -2481,7 +2481,7 @@ bool LineDetector::curved_on_ground(const Camera& cam, const LinePercept& L) con
   // ground its middle bends by the ring's sagitta (chord^2 / 8R, 15 mm over 150 mm), many times what the
   // pixels resolve there. The white band's middle is measured across the line at 11 points (its two
   // edges, the band as wide as the line: not at a crossing), put on the ground, and fitted with a
-  // parabola along the chord (at least 5 points measured): when the ring's sagitta is at least 4 times
+  // parabola along the chord (at least 5 points measured): when the ring's sagitta is at least 3 times
   // the ground noise and the fitted bend at least half of it, the line is a piece of the ring.
   if (p_.ring_bend_check == 0 || !L.has_robot || L.expected_width_px < 1.0) return false;
   const double u0 = L.image[0][0], v0 = L.image[0][1];
@@ -2547,7 +2547,7 @@ bool LineDetector::curved_on_ground(const Camera& cam, const LinePercept& L) con
   const double bend = std::fabs(c2) * 0.25;   // sagitta of the fitted parabola over the chord (mm)
   const double ring_sag = lg * lg / (8.0 * p_.circle_radius_mm);
   const double noise = 0.35 * p_.line_width_mm / w;  // a third of a pixel across the line, on the ground
-  return ring_sag >= 4.0 * noise && bend >= 0.5 * ring_sag;
+  return ring_sag >= 3.0 * noise && bend >= 0.5 * ring_sag;
 }
 
 void LineDetector::drop_ring_pieces(const Camera& cam) {
