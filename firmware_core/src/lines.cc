@@ -87,6 +87,15 @@ bool project_ground(const Camera& cam, double x, double y, double* u, double* v)
   return cam.project(p, u, v);
 }
 
+// End k of percept P at image point (u, v), with its ground point (P.has_robot cleared when off the ground).
+void set_line_end(const Camera& cam, LinePercept& P, int k, double u, double v) {
+  P.image[k][0] = static_cast<float>(u);
+  P.image[k][1] = static_cast<float>(v);
+  double x = 0, y = 0;
+  if (!cam.ground_point(u, v, &x, &y)) P.has_robot = false;
+  P.robot[k][0] = static_cast<float>(x);
+  P.robot[k][1] = static_cast<float>(y);
+}
 
 }  // namespace
 
@@ -1724,14 +1733,7 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
     const double e[2][2] = {{X.s0 * X.tx + X.c * X.nx, X.s0 * X.ty + X.c * X.ny},
                             {X.s1 * X.tx + X.c * X.nx, X.s1 * X.ty + X.c * X.ny}};
     L.has_robot = true;
-    for (int k = 0; k < 2; ++k) {
-      L.image[k][0] = static_cast<float>(e[k][0]);
-      L.image[k][1] = static_cast<float>(e[k][1]);
-      double x = 0, y = 0;
-      if (!ground(cam, e[k][0], e[k][1], &x, &y)) L.has_robot = false;
-      L.robot[k][0] = static_cast<float>(x);
-      L.robot[k][1] = static_cast<float>(y);
-    }
+    for (int k = 0; k < 2; ++k) set_line_end(cam, L, k, e[k][0], e[k][1]);
     L.width_px = static_cast<float>(X.width);
     L.expected_width_px = static_cast<float>(X.wexp);
     L.green[0] = X.green[0];
@@ -2661,15 +2663,7 @@ void LineDetector::split_hidden(const Camera& cam, const ImageBox* occluders, in
       LinePercept& P = lines_[dst];
       P = L;
       const double se[2] = {run_lo[r], run_hi[r]};
-      for (int e = 0; e < 2; ++e) {
-        const double u = u0 + se[e] * du / len, v = v0 + se[e] * dv / len;
-        P.image[e][0] = static_cast<float>(u);
-        P.image[e][1] = static_cast<float>(v);
-        double x = 0, y = 0;
-        if (!ground(cam, u, v, &x, &y)) P.has_robot = false;
-        P.robot[e][0] = static_cast<float>(x);
-        P.robot[e][1] = static_cast<float>(y);
-      }
+      for (int e = 0; e < 2; ++e) set_line_end(cam, P, e, u0 + se[e] * du / len, v0 + se[e] * dv / len);
       idx[made++] = dst;
     }
     if (made == 0) continue;  // nothing long enough seen: left whole
@@ -2722,14 +2716,6 @@ void LineDetector::continue_past_robots(const Camera& cam, const ImageBox* occlu
   if (luma_ == nullptr || n_occluders <= 0 || p_.past_robot_ridge <= 0 || C <= 0 || green_y_ <= 0) return;
   const int cap = static_cast<int>(lines_.size());
   const int n0 = n_lines_;
-  auto set_end = [&](LinePercept& P, int k, double u, double v) {
-    P.image[k][0] = static_cast<float>(u);
-    P.image[k][1] = static_cast<float>(v);
-    double x = 0, y = 0;
-    if (!ground(cam, u, v, &x, &y)) P.has_robot = false;
-    P.robot[k][0] = static_cast<float>(x);
-    P.robot[k][1] = static_cast<float>(y);
-  };
   for (int i = 0; i < n0; ++i) {
     const LinePercept L = lines_[i];
     const double du = L.image[1][0] - L.image[0][0], dv = L.image[1][1] - L.image[0][1];
@@ -2792,7 +2778,7 @@ void LineDetector::continue_past_robots(const Camera& cam, const ImageBox* occlu
         if (on_other_line(L, mu, mv)) continue;
         if (run0_first) {
           // Seen from the line's end on: no gap, so the line itself goes on (in front of the robot).
-          set_end(lines_[i], e, eu + sg * b * tu, ev + sg * b * tv);
+          set_line_end(cam, lines_[i], e, eu + sg * b * tu, ev + sg * b * tv);
           continue;
         }
         if (n_lines_ >= cap) {
@@ -2805,7 +2791,7 @@ void LineDetector::continue_past_robots(const Camera& cam, const ImageBox* occlu
         P = L;
         P.has_robot = true;
         P.pieces = 1;
-        for (int k = 0; k < 2; ++k) set_end(P, k, eu + sg * (k == 0 ? a : b) * tu, ev + sg * (k == 0 ? a : b) * tv);
+        for (int k = 0; k < 2; ++k) set_line_end(cam, P, k, eu + sg * (k == 0 ? a : b) * tu, ev + sg * (k == 0 ? a : b) * tv);
       }
     }
   }
