@@ -83,6 +83,7 @@ const Field kFields[] = {
     {"thin_excess_hi", &cmdash::LineParams::thin_excess_hi, nullptr},
     {"thin_max_rms_px", &cmdash::LineParams::thin_max_rms_px, nullptr},
     {"thin_min_samples", nullptr, &cmdash::LineParams::thin_min_samples},
+    {"thin_max_gap", nullptr, &cmdash::LineParams::thin_max_gap},
     {"thin_min_ground_factor", &cmdash::LineParams::thin_min_ground_factor, nullptr},
     {"thin_background_px", nullptr, &cmdash::LineParams::thin_background_px},
     {"thin_min_width_px", &cmdash::LineParams::thin_min_width_px, nullptr},

@@ -14,6 +14,9 @@ constexpr double kDeg = kPi / 180.0;
 // Pixel codes in the padded buffer.
 constexpr std::uint8_t kVoid = 0, kWhite = 1, kGreen = 2, kOther = 3, kUnknown = 4;
 
+// The most scanlines a thin-line chain may skip (LineParams::thin_max_gap is clamped to it).
+constexpr int kMaxChainGap = 3;
+
 // Crack directions: 0 +u, 1 +v, 2 -u, 3 -v. White is on the right-hand side of every traced crack
 // (rotate the direction by +90 degrees in image coordinates, v down).
 constexpr int kStepX[4] = {1, 0, -1, 0};
@@ -166,7 +169,7 @@ bool LineDetector::init(int width, int height) {
   chains_.assign(static_cast<std::size_t>(std::max(p_.max_pieces, 1)), Chain{});
   ridge_.assign(static_cast<std::size_t>(width) * height, 0);
   tsamp_.assign(static_cast<std::size_t>(width) * height * 3, 0.f);
-  slot_.assign(static_cast<std::size_t>(std::max(width, height) + 1) * 6, -8);
+  slot_.assign(static_cast<std::size_t>(std::max(width, height) + 1) * 2 * (kMaxChainGap + 2), -8);
   tplane_.assign(static_cast<std::size_t>(width) * height, 0);
   colpk_.assign(static_cast<std::size_t>(width) * height, 0);
   col_n_.assign(static_cast<std::size_t>(width), 0);
@@ -933,6 +936,7 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
     }
   }
   // One peak at (scanline a, position b): checked, then linked to a chain.
+  const int gap = std::clamp(p_.thin_max_gap, 0, kMaxChainGap), rows = gap + 2;  // slot_ rows in use
   auto peak = [&](int scan, int a, int b, int nb, const std::uint8_t* yp, std::ptrdiff_t ystep) {
     const std::ptrdiff_t cstep = scan == 0 ? stride_ : 1;
     const int bg = std::max(yp[-B * ystep], yp[B * ystep]);
@@ -956,12 +960,12 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
     const double c = b + m / e;
     ridge_[static_cast<std::size_t>(y) * width_ + x] = 1;
     ++stats_.thin_ridges;
-    // Chains that had a sample within 2 px of this one on the previous two scanlines.
+    // Chains that had a sample within 2 px of this one on the previous gap + 1 scanlines.
     int best = -1;
     double bestd = 1.0;
     const int bc = static_cast<int>(std::lround(c));
-    for (int back = 1; back <= 2 && a - back >= 0; ++back) {
-      const int* row = &slot_[static_cast<std::size_t>((a - back) % 3) * 2 * (nb + 1)];
+    for (int back = 1; back <= gap + 1 && a - back >= 0; ++back) {
+      const int* row = &slot_[static_cast<std::size_t>((a - back) % rows) * 2 * (nb + 1)];
       for (int pb = std::max(bc - 2, 0); pb <= std::min(bc + 2, nb - 1); ++pb) {
         if (row[2 * pb + 1] != a - back) continue;
         const int ki = row[2 * pb];
@@ -986,7 +990,7 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
       K = Chain{0, -1, -1, a, a, static_cast<float>(c), static_cast<float>(c), static_cast<std::uint8_t>(scan)};
     }
     {
-      int* cell = &slot_[static_cast<std::size_t>(a % 3) * 2 * (nb + 1) + 2 * std::clamp(bc, 0, nb - 1)];
+      int* cell = &slot_[static_cast<std::size_t>(a % rows) * 2 * (nb + 1) + 2 * std::clamp(bc, 0, nb - 1)];
       cell[0] = best;
       cell[1] = a;
     }
@@ -1011,8 +1015,9 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
   };
   for (int scan = 0; scan < 2; ++scan) {
     const int na = scan == 0 ? W : H, nb = scan == 0 ? H : W;
-    // A chain survives one scanline without a sample (noise); then it ends. slot_ holds (chain,
-    // scanline) pairs, so that stale entries need no clearing.
+    // A chain survives thin_max_gap scanlines without a sample (noise; a far line seen or rendered as
+    // dashes of whole pixels); then it ends. slot_ holds (chain, scanline) pairs, so that stale
+    // entries need no clearing.
     std::fill(slot_.begin(), slot_.end(), -8);
     for (int a = 0; a < na; ++a) {
       if (scan == 0) {

@@ -417,6 +417,31 @@ int lines_between(const cmdash::LineDetector& d, double lo, double hi) {
 }
 }  // namespace
 
+TEST(Lines, AFarLineInDashesIsOneChain) {
+  // A far line seen as dashes (five columns of paint, two without: aliased, or broken by noise) is one
+  // chain across the gaps when a chain may skip two scanlines, and is found; skipping one, its chains
+  // are five samples long and nothing is found.
+  const cmdash::Camera cam = ers7(230, 0.5, 0.2, 0.03, 120);
+  const auto m = render(cam, [](double x, double) { return std::fabs(x - 550) < 12.5 ? kWhite : kGreen; });
+  auto y = render_y(cam, {550, 1400}, 2.0, 5);
+  const auto bare = render_y(cam, {550}, 2.0, 5);  // the same noise, without the far line
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u)
+      if (u % 7 >= 5) y[static_cast<std::size_t>(v) * kW + u] = bare[static_cast<std::size_t>(v) * kW + u];
+  const cmdash::ImageView yv = cmdash::make_view(y.data(), kW, kH, 1);
+  auto far = [](const cmdash::LineDetector& d) { return lines_near_x(d, 1400, 100); };
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, nullptr, 0, &yv), cmdash::LineStatus::Ok);
+  EXPECT_EQ(far(det), 1);
+  cmdash::LineParams p;
+  p.thin_max_gap = 1;
+  cmdash::LineDetector one(p);
+  ASSERT_TRUE(one.init(kW, kH));
+  ASSERT_EQ(one.detect(view(m), kClasses, cam, nullptr, 0, &yv), cmdash::LineStatus::Ok);
+  EXPECT_EQ(far(one), 0);
+}
+
 TEST(Lines, LegsInFrontOfALineCutItIntoTheSeenPieces) {
   const cmdash::Camera cam = ers7(220, 0.5, 0.15);
   auto m = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
