@@ -91,7 +91,7 @@ struct LineParams {
   int thin_min_samples = 8;           // ridge samples in a chain
   int thin_max_gap = 2;               // scanlines a chain may skip (0..3)
   int thin_ring_partner = 1;          // a short thin-only line is a ring piece only if the ring's other half is seen
-  int ring_partner_flanks = 1;       // ...and, where that half's flanks are in view, white on both of them; 0: off
+  int ring_partner_flanks = 1;        // ...and, where that half's flanks are in view, white on both of them; 0: off
   double thin_min_ground_factor = 1.0;  // a line of thin runs alone this much shorter on the ground than the
                                         //   circle's outer diameter may be a flattened piece of the ring
   // Capacities (overflow is reported in LineStats, never a crash).
