@@ -16,11 +16,9 @@ const char* const kTableNames[4] = {"radius table", "correction table Y", "corre
 
 // A NumPy copy of one of the core's tables (boot-time inspection only, never per frame).
 U8Array table_copy(const std::vector<std::uint8_t>& v, std::size_t rows, std::size_t cols) {
-  auto* data = new std::uint8_t[v.size() > 0 ? v.size() : 1];
-  std::copy(v.begin(), v.end(), data);
-  nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<std::uint8_t*>(p); });
-  const std::size_t shape[2] = {rows, cols};
-  return U8Array(data, 2, shape, owner);
+  auto out = new_array<std::uint8_t>({rows, cols});
+  std::copy_n(v.data(), std::min(v.size(), rows * cols), out.data());  // the same size once loaded
+  return out;
 }
 
 struct PyCorrection {

@@ -244,10 +244,9 @@ void bind_lines(nb::module_& m) {
       .def("ridges",
            [](const cmdash::LineDetector& d) {
              const std::size_t w = static_cast<std::size_t>(d.width()), h = static_cast<std::size_t>(d.height());
-             auto* buf = new std::uint8_t[w * h];
-             std::memcpy(buf, d.ridge_map(), w * h);
-             nb::capsule owner(buf, [](void* p) noexcept { delete[] static_cast<std::uint8_t*>(p); });
-             return nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<2>>(buf, {h, w}, owner);
+             auto out = new_array<std::uint8_t>({h, w});
+             std::memcpy(out.data(), d.ridge_map(), w * h);
+             return out;
            },
            "H x W uint8: 1 where the last detect() found a thin-line ridge sample (0 everywhere without a frame)")
       .def("stats", [](const cmdash::LineDetector& d) {

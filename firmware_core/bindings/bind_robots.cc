@@ -65,21 +65,18 @@ class PyRobotDetector {
   // The last frame's reduced image (roles per grid sample, rows x cols) and field boundary.
   nb::ndarray<nb::numpy, std::uint8_t> grid() const {
     const std::size_t r = static_cast<std::size_t>(det_.grid_rows()), c = static_cast<std::size_t>(det_.grid_cols());
-    auto* data = new std::uint8_t[std::max<std::size_t>(r * c, 1)];
+    auto out = new_array<std::uint8_t>({r, c});
+    std::uint8_t* data = out.data();
     for (std::size_t j = 0; j < r; ++j)
       for (std::size_t i = 0; i < c; ++i) data[j * c + i] = det_.grid_role(static_cast<int>(i), static_cast<int>(j));
-    nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<std::uint8_t*>(p); });
-    const std::size_t shape[2] = {r, c};
-    return nb::ndarray<nb::numpy, std::uint8_t>(data, 2, shape, owner);
+    return out;
   }
 
   nb::ndarray<nb::numpy, float> boundary() const {
     const std::size_t c = static_cast<std::size_t>(det_.grid_cols());
-    auto* data = new float[std::max<std::size_t>(c, 1)];
-    std::memcpy(data, det_.boundary(), c * sizeof(float));
-    nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<float*>(p); });
-    const std::size_t shape[1] = {c};
-    return nb::ndarray<nb::numpy, float>(data, 1, shape, owner);
+    auto out = new_array<float>({c});
+    std::memcpy(out.data(), det_.boundary(), c * sizeof(float));
+    return out;
   }
 
   nb::tuple grid_point(double i, double j) const {

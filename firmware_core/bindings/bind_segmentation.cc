@@ -21,15 +21,6 @@ namespace {
 using Cells = nb::ndarray<const std::uint8_t, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
 using Frames = nb::ndarray<const std::uint8_t, nb::ndim<4>, nb::c_contig, nb::device::cpu>;
 
-template <class T>
-nb::ndarray<nb::numpy, T> new_array(std::initializer_list<std::size_t> shape) {
-  std::size_t n = 1;
-  for (std::size_t s : shape) n *= s;
-  T* data = new T[std::max<std::size_t>(n, 1)]();
-  nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<T*>(p); });
-  return nb::ndarray<nb::numpy, T>(data, shape, owner);
-}
-
 class PySegmenter {
  public:
   PySegmenter(int width, int height, int max_runs, int max_regions, const std::vector<int>& min_area,

@@ -3,7 +3,9 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 
+#include <algorithm>
 #include <cstdint>
+#include <initializer_list>
 #include <stdexcept>
 #include <string>
 
@@ -34,6 +36,17 @@ inline cmdash::ImageView plane_view(const Plane& p) {
 }
 inline cmdash::MutableImageView plane_out(PlaneOut& p) {
   return cmdash::make_mutable_view(p.data(), static_cast<int>(p.shape(1)), static_cast<int>(p.shape(0)), 1);
+}
+
+// A fresh zeroed NumPy array of this shape that Python owns (results copied out of the core's reused
+// buffers).
+template <class T>
+nb::ndarray<nb::numpy, T> new_array(std::initializer_list<std::size_t> shape) {
+  std::size_t n = 1;
+  for (std::size_t s : shape) n *= s;
+  T* data = new T[std::max<std::size_t>(n, 1)]();
+  nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<T*>(p); });
+  return nb::ndarray<nb::numpy, T>(data, shape, owner);
 }
 
 // A Camera from the Python side's intrinsics and T_robot_camera.
