@@ -46,16 +46,11 @@ std::uint8_t cast(const cmdash::Camera& c, const std::vector<Box>& robots, doubl
     }
   }
   {
-    const double oc[3] = {o[0] - bx, o[1] - by, o[2] - 42.5};
-    const double bq = 2 * (oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2]);
-    const double a = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    const double disc = bq * bq - 4 * a * (oc[0] * oc[0] + oc[1] * oc[1] + oc[2] * oc[2] - 42.5 * 42.5);
-    if (disc >= 0) {
-      const double t = (-bq - std::sqrt(disc)) / (2 * a);
-      if (t > 0 && t < best) {
-        best = t;
-        cls = kOrange;
-      }
+    const double centre[3] = {bx, by, 42.5};  // the ball on the carpet, radius 42.5 mm
+    double t = 0;
+    if (cmdash_testing::ray_sphere(o, d, centre, 42.5, &t) && t > 0 && t < best) {
+      best = t;
+      cls = kOrange;
     }
   }
   if (d[2] < 0) {

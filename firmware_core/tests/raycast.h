@@ -32,4 +32,16 @@ inline bool ray_box(const double o[3], const double d[3], const double lo[3], co
   return true;
 }
 
+// The ray o + t d against the sphere of radius r about c: `t_enter` is the nearer crossing (which may be
+// behind the origin, t < 0); false when the ray misses.
+inline bool ray_sphere(const double o[3], const double d[3], const double c[3], double r, double* t_enter) {
+  const double oc[3] = {o[0] - c[0], o[1] - c[1], o[2] - c[2]};
+  const double a = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+  const double b = 2 * (oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2]);
+  const double disc = b * b - 4 * a * (oc[0] * oc[0] + oc[1] * oc[1] + oc[2] * oc[2] - r * r);
+  if (disc < 0) return false;
+  *t_enter = (-b - std::sqrt(disc)) / (2 * a);
+  return true;
+}
+
 }  // namespace cmdash_testing

@@ -61,19 +61,12 @@ std::uint8_t cast(const Camera& c, const Scene& s, double u, double v, int* hit_
     }
   }
   if (s.ball) {
-    const double cz = 42.5, r = 42.5;
-    const double oc[3] = {o[0] - s.bx, o[1] - s.by, o[2] - cz};
-    const double a = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    const double bq = 2 * (oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2]);
-    const double cq = oc[0] * oc[0] + oc[1] * oc[1] + oc[2] * oc[2] - r * r;
-    const double disc = bq * bq - 4 * a * cq;
-    if (disc >= 0) {
-      const double t = (-bq - std::sqrt(disc)) / (2 * a);
-      if (t > 0 && t < best) {
-        best = t;
-        cls = ORANGE;
-        *hit_robot = -1;
-      }
+    const double centre[3] = {s.bx, s.by, 42.5};  // the ball rests on the carpet, radius 42.5 mm
+    double t = 0;
+    if (cmdash_testing::ray_sphere(o, d, centre, 42.5, &t) && t > 0 && t < best) {
+      best = t;
+      cls = ORANGE;
+      *hit_robot = -1;
     }
   }
   if (d[2] < 0) {
