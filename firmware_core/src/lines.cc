@@ -894,7 +894,6 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
   }
   const double C = yw - sg / static_cast<double>(ng);
   const double sigma = sd / static_cast<double>(nd) * 0.8862;
-  green_y_ = sg / static_cast<double>(ng);
   stats_.thin_contrast = static_cast<float>(C);
   stats_.thin_noise = static_cast<float>(sigma);
   if (C < 4.0 * sigma || C < 4.0) return;  // white hardly brighter than the noise: no width to measure
@@ -1084,6 +1083,22 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
   }
 }
 
+bool LineDetector::seen_wide(const Camera& cam, double nx, double ny, double c, double s, double* w) const {
+  const double tx = -ny, ty = nx;
+  return projected_line_width(cam, s * tx + c * nx, s * ty + c * ny, tx, ty, p_.line_width_mm, w) &&
+         *w >= p_.thin_min_width_px;
+}
+
+double LineDetector::wide_to(const Camera& cam, double nx, double ny, double c, double lo, double hi,
+                             int iterations) const {
+  for (int it = 0; it < iterations; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    double w;
+    (seen_wide(cam, nx, ny, c, mid, &w) ? lo : hi) = mid;
+  }
+  return lo;
+}
+
 bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int n, int scan) {
   // One straight run of ridge samples (x, y, excess) -> a line candidate, when it is solid, straight, and
   // as bright as a painted line of the projected width. False when the candidates are full.
@@ -1110,19 +1125,8 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
     if (s0 > s1) std::swap(s0, s1);
     s0 -= 0.5;
     s1 += 0.5;
-    auto width_at = [&](double sa, double* wa) {
-      return projected_line_width(cam, sa * tx + cc * nx, sa * ty + cc * ny, tx, ty, p_.line_width_mm, wa) &&
-             *wa >= p_.thin_min_width_px;
-    };
-    // Where the line stops being wide enough, between a visible point and one that is not (bisection).
-    auto visible_to = [&](double lo, double hi, int iterations) {
-      for (int it = 0; it < iterations; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        double wm;
-        (width_at(mid, &wm) ? lo : hi) = mid;
-      }
-      return lo;
-    };
+    auto width_at = [&](double sa, double* wa) { return seen_wide(cam, nx, ny, cc, sa, wa); };
+    auto visible_to = [&](double lo, double hi, int iterations) { return wide_to(cam, nx, ny, cc, lo, hi, iterations); };
     double smid = tx * mx + ty * my;
     double w;
     if (!width_at(smid, &w)) {
@@ -1594,24 +1598,14 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
       // Where the line is projected under thin_min_width_px wide it is not seen (the visibility limit;
       // an aliased far line still shows there as a row of whole pixels): an end beyond it is clipped
       // back to it, a line beyond it at both ends is dropped.
-      auto wide = [&](double s) {
-        double w;
-        return projected_line_width(cam, s * X.tx + X.c * X.nx, s * X.ty + X.c * X.ny, X.tx, X.ty, p_.line_width_mm, &w) &&
-               w >= p_.thin_min_width_px;
-      };
-      const bool w0 = wide(X.s0), w1 = wide(X.s1);
+      double w;
+      const bool w0 = seen_wide(cam, X.nx, X.ny, X.c, X.s0, &w), w1 = seen_wide(cam, X.nx, X.ny, X.c, X.s1, &w);
       if (!w0 && !w1) {
         X.alive = false;
         continue;
       }
-      if (!w0 || !w1) {
-        double lo = w0 ? X.s0 : X.s1, hi = w0 ? X.s1 : X.s0;  // lo wide enough, hi not
-        for (int it = 0; it < 10; ++it) {
-          const double mid = 0.5 * (lo + hi);
-          (wide(mid) ? lo : hi) = mid;
-        }
-        (w0 ? X.s1 : X.s0) = lo;
-      }
+      if (!w0) X.s0 = wide_to(cam, X.nx, X.ny, X.c, X.s1, X.s0, 10);
+      if (!w1) X.s1 = wide_to(cam, X.nx, X.ny, X.c, X.s0, X.s1, 10);
     }
     // A line under a pixel wide needs more length to stand out from chance alignments of speckle.
     const double min_len = X.wexp < 1.0 ? p_.thin_line_length_factor * p_.min_line_px : p_.min_line_px;
@@ -2718,7 +2712,7 @@ void LineDetector::continue_past_robots(const Camera& cam, const ImageBox* occlu
   // not the robot's colours. Each piece at least min_visible_px long that no line found already covers
   // is reported, as a continuation of the line.
   const double C = stats_.thin_contrast;
-  if (luma_ == nullptr || n_occluders <= 0 || p_.past_robot_ridge <= 0 || C <= 0 || green_y_ <= 0) return;
+  if (luma_ == nullptr || n_occluders <= 0 || p_.past_robot_ridge <= 0 || C <= 0) return;
   const int cap = static_cast<int>(lines_.size());
   const int n0 = n_lines_;
   for (int i = 0; i < n0; ++i) {
@@ -2806,7 +2800,6 @@ LineStatus LineDetector::detect(const ImageView& classmap, const LineClasses& cl
                                 const ImageBox* occluders, int n_occluders, const ImageView* luma) {
   const LineStatus s = prepare(classmap, classes, cam);
   luma_ = nullptr;
-  green_y_ = 0;
   occ_ = occluders;
   n_occ_ = occluders != nullptr ? n_occluders : 0;
   if (s != LineStatus::Ok) return s;
@@ -2844,7 +2837,6 @@ LineStatus LineDetector::detect_from_borders(const ImageView& classmap, const Li
                                              const ImageBox* occluders, int n_occluders) {
   const LineStatus s = prepare(classmap, classes, cam);
   luma_ = nullptr;
-  green_y_ = 0;
   occ_ = occluders;
   n_occ_ = occluders != nullptr ? n_occluders : 0;
   if (s != LineStatus::Ok) return s;

@@ -291,7 +291,6 @@ class LineDetector {
   std::vector<int> tnext_;            // next sample of the same chain, -1 at its end
   std::vector<float> tpts_;           // one chain's samples in order
   const ImageView* luma_ = nullptr;
-  double green_y_ = 0;                // the carpet's mean Y this frame (with stats_.thin_contrast; 0: not measured)
   ImageView cm_;
   LineClasses cls_;
   std::vector<LinePercept> lines_;
@@ -323,6 +322,11 @@ class LineDetector {
   Cand* new_cand(double nx, double ny, double c, double s0, double s1);
   bool ring_partner(const Camera& cam, double gx, double gy, const Cand& X) const;
   bool thin_segment(const Camera& cam, double C, const float* q, int n, int scan);
+  // The centre line n . p = c (direction (-ny, nx)) at s along it: projected at least thin_min_width_px
+  // wide there (its width in *w); and, by bisection from lo (wide enough) towards hi (not), where it
+  // stops being so.
+  bool seen_wide(const Camera& cam, double nx, double ny, double c, double s, double* w) const;
+  double wide_to(const Camera& cam, double nx, double ny, double c, double lo, double hi, int iterations) const;
   bool ridge_near(double u, double v) const;
   void build_lines(const Camera& cam, const ImageBox* occluders, int n_occluders);
   void find_corners(const Camera& cam);
