@@ -58,11 +58,33 @@ class Field:
     corners: list[Corner] = dc_field(default_factory=list)
     goals: list[dict] = dc_field(default_factory=list)
     beacons: list[dict] = dc_field(default_factory=list)
+    # The 2005 rules' proportions, for field files that do not give them (docs/synth.md).
+    goal_wall: float = 20.0           # side wall thickness; a post is a side wall's front face
+    beacon_base_height: float = 200.0  # the white base, 0 .. base
+    beacon_band_height: float = 100.0  # each coloured band above it; bands[0] on top
 
     @property
     def carpet_half_extent(self) -> tuple[float, float]:
         """Half length and half width of the green carpet (mm)."""
         return self.length / 2 + self.carpet_margin, self.width / 2 + self.carpet_margin
+
+    @property
+    def beacon_border_height(self) -> float:
+        """Height (mm) of the border between a beacon's two bands (300 mm on the 2005 field)."""
+        return self.beacon_base_height + self.beacon_band_height
+
+    def goal_posts(self, goal: dict) -> np.ndarray:
+        """A goal's two post points (2, 2), field frame mm: the middle of each side wall's front face
+        at the carpet, left post (larger y) first. From the goal's `posts` when the file gives them,
+        else from its mouth centre, the goal width and the wall thickness."""
+        if "posts" in goal:
+            p = np.array(goal["posts"], float)
+        else:
+            m = np.array(goal["mouth_center"], float)
+            inward = np.array(goal["inward"], float)
+            side = np.array([-inward[1], inward[0]]) * (self.goal_width + self.goal_wall) / 2
+            p = np.array([m + side, m - side])
+        return p[np.argsort(-p[:, 1])]
 
 
 def load_field(path: str | Path | None = None) -> Field:
@@ -90,6 +112,9 @@ def load_field(path: str | Path | None = None) -> Field:
                       float(a["end_angle"])) for a in d["arcs"]],
             corners=[Corner(c["type"], np.array(c["point"], float), float(c["heading"])) for c in d["corners"]],
             goals=list(d["goals"]), beacons=list(d["beacons"]),
+            goal_wall=float(d["goal"].get("wall_thickness", 20.0)),
+            beacon_base_height=float(d["beacon"].get("base_height", float(d["beacon"]["height"]) / 2)),
+            beacon_band_height=float(d["beacon"].get("band_height", float(d["beacon"]["height"]) / 4)),
         )
     except (KeyError, TypeError, ValueError) as e:
         raise DataError(path, f"field file is missing or has a bad entry: {e}") from None

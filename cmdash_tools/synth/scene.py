@@ -173,6 +173,7 @@ class Scene:
             ix = float(np.sign(g["inward"][0])) or 1.0
             back = m[0] + ix * fld.goal_depth
             self._goals.append((m[0], back, m[1], g["color"]))
+        self._goal_floor_x = max([abs(g[1]) for g in self._goals], default=fld.length / 2 + fld.goal_depth)
         self._beacons = [(np.array(b["position"], float), [BAND_MATERIAL.get(c, "pink") for c in b["bands"]])
                          for b in fld.beacons]
         self._robot_parts = [self._robot_ellipsoids(r) for r in self.robots]
@@ -242,7 +243,7 @@ class Scene:
         hw = self._hw
         ax, ay = np.abs(x), np.abs(y)
         carpet = (ax <= hx) & (ay <= hy)
-        carpet |= (ax <= f.length / 2 + f.goal_depth) & (ay <= f.goal_width / 2)
+        carpet |= (ax <= self._goal_floor_x) & (ay <= f.goal_width / 2)
         mat = np.where(carpet, M["carpet"], M["floor"]).astype(np.int8)
         line = np.zeros(len(x), bool)
         for a, b in self._segments:
@@ -328,19 +329,23 @@ class Scene:
         hwid = f.goal_width / 2
         for mouth_x, back_x, cy, color in self._goals:
             cx = (mouth_x + back_x) / 2
-            rho = math.sqrt((f.goal_depth / 2) ** 2 + hwid ** 2 + (f.goal_height / 2) ** 2)
+            rho = math.sqrt((f.goal_depth / 2) ** 2 + (hwid + f.goal_wall) ** 2 + (f.goal_height / 2) ** 2)
             idx = self._cull(np.array([cx, cy, f.goal_height / 2]), rho)
             if not len(idx):
                 continue
             mat = M["yellow_goal" if color == "yellow" else "skyblue_goal"]
             x0, x1 = min(mouth_x, back_x), max(mouth_x, back_x)
-            walls = [(0, back_x, cy - hwid, cy + hwid), (1, cy - hwid, x0, x1), (1, cy + hwid, x0, x1)]
+            # Side walls `goal_wall` thick, their inner faces goal_width apart; their front faces
+            # (the posts) on the mouth's x. Their tops (300 mm) are above every ERS-7 camera.
+            wo = hwid + f.goal_wall
+            walls = [(0, back_x, cy - wo, cy + wo), (0, mouth_x, cy - wo, cy - hwid), (0, mouth_x, cy + hwid, cy + wo)]
+            walls += [(1, cy + sy * w, x0, x1) for sy in (-1.0, 1.0) for w in (hwid, wo)]
             for axis, c, lo, hi in walls:
                 t = self._rect(o, D, idx, axis, c, lo, hi, f.goal_height)
                 nrm = np.zeros(3)
                 nrm[axis] = 1.0 if o[axis] > c else -1.0  # the face towards the viewer
                 # Inside faces get less light: the walls shade each other.
-                inner = (axis == 0 and abs(o[0]) < abs(c)) or (axis == 1 and abs(o[1] - cy) < hwid)
+                inner = (axis == 0 and c == back_x and abs(o[0]) < abs(c)) or (axis == 1 and abs(o[1] - cy) < hwid)
                 sh = float(self._lambert(nrm, 0.72)) * (0.82 if inner else 1.0)
                 hits.take(idx, t, OBJ_GOAL, mat, sh)
 
@@ -366,10 +371,10 @@ class Scene:
             nx = (ox + t * dx) / R
             ny = (oy + t * dy) / R
             nrm = np.column_stack([np.nan_to_num(nx), np.nan_to_num(ny), np.zeros(len(idx))])
-            # Quarters from the top: bands[0], bands[1], then the white base.
-            band = np.clip(((H - np.where(ok, z, 0.0)) // (H / 4)).astype(np.int64), 0, 3)
-            mats = np.array([M[bands[0]], M[bands[1]], M["beacon_white"], M["beacon_white"]], np.int8)
-            mat = mats[band]
+            # bands[0] on top, bands[1] below it, over the white base (docs/formats.md).
+            zz = np.where(ok, z, 0.0)
+            mat = np.where(zz >= f.beacon_border_height, M[bands[0]],
+                           np.where(zz >= f.beacon_base_height, M[bands[1]], M["beacon_white"])).astype(np.int8)
             hits.take(idx, t, OBJ_BEACON, mat, self._lambert(nrm, 0.7))
 
     def _sphere(self, o, D, idx, c, r):
