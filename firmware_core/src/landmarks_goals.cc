@@ -1,0 +1,155 @@
+// Goals and their posts: steps 1-4 of the goal part of landmarks.h.
+#include <algorithm>
+#include <cmath>
+
+#include "cmdash/landmarks.h"
+
+namespace cmdash {
+
+void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int cls, LandmarkColor color) {
+  if (cls < 0 || cls > 255) return;
+  // Step 1: the largest region of the colour that is no beacon band, and those of its colour that join it.
+  int largest = -1;
+  int n = 0;
+  for (int i = seg.class_head(cls); i >= 0 && n < params_.max_band_regions * 4; i = seg.region(i).next, ++n) {
+    if (!used(i)) {
+      largest = i;
+      break;
+    }
+  }
+  if (largest < 0 || seg.region(largest).area < params_.min_goal_area) return;
+  const Region& L = seg.region(largest);
+  GoalPercept g;
+  g.color = color;
+  g.bbox[0] = L.x0;
+  g.bbox[1] = L.y0;
+  g.bbox[2] = L.x1;
+  g.bbox[3] = L.y1;
+  g.area = 0;
+  const int join = std::max(2, static_cast<int>(std::ceil(params_.goal_region_share * L.area)));
+  n = 0;
+  for (int i = seg.class_head(cls); i >= 0 && n < params_.max_band_regions * 4; i = seg.region(i).next, ++n) {
+    const Region& r = seg.region(i);
+    if (r.area < join) break;
+    if (used(i)) continue;
+    // Pieces of the goal beside a robot in front of it overlap the largest piece's rows.
+    if (r.y1 < L.y0 || r.y0 > L.y1) continue;
+    g.bbox[0] = std::min(g.bbox[0], r.x0);
+    g.bbox[1] = std::min(g.bbox[1], r.y0);
+    g.bbox[2] = std::max(g.bbox[2], r.x1);
+    g.bbox[3] = std::max(g.bbox[3], r.y1);
+    g.area += r.area;
+  }
+  // A goal is taller than the camera is high: it crosses the horizon (or leaves the image upwards).
+  const double um = 0.5 * (g.bbox[0] + g.bbox[2]);
+  if (camera.below_horizon(um, g.bbox[3] + 0.5) <= 0) return;
+  if (g.bbox[1] > 0 && camera.below_horizon(um, g.bbox[1] - 0.5) >= 0) return;
+  // Step 2: per column, the goal's lowest and highest pixel, the carpet below, a free top.
+  for (int u = g.bbox[0]; u <= g.bbox[2]; ++u) {
+    const std::size_t k = static_cast<std::size_t>(u);
+    bottom_[k] = top_[k] = -1;
+    contact_[k] = top_ok_[k] = 0;
+    for (int v = g.bbox[3]; v >= g.bbox[1]; --v)
+      if (map_->row(v)[u] == cls) {
+        bottom_[k] = v;
+        break;
+      }
+    if (bottom_[k] < 0) continue;
+    for (int v = g.bbox[1]; v <= g.bbox[3]; ++v)
+      if (map_->row(v)[u] == cls) {
+        top_[k] = v;
+        break;
+      }
+    for (int v = bottom_[k] + 1; v < height_ && v <= bottom_[k] + 1 + params_.contact_search_px; ++v) {
+      const int c = map_->row(v)[u];
+      if (c == 0) continue;
+      contact_[k] = c == classes_.green;
+      break;
+    }
+    top_ok_[k] = top_[k] > 0 && map_->row(top_[k] - 1)[u] != cls;
+  }
+  // Steps 3-4: a post at each end; one post when both ends find the same.
+  PostPercept a, b;
+  const bool fa = find_post(g, true, camera, &a);
+  const bool fb = find_post(g, false, camera, &b);
+  if (fa) g.posts[g.num_posts++] = a;
+  if (fb && !(fa && std::fabs(a.image[0] - b.image[0]) <= 2.0)) g.posts[g.num_posts++] = b;
+  if (num_goals_ >= static_cast<int>(goals_.size())) {
+    ++dropped_;
+    return;
+  }
+  goals_[static_cast<std::size_t>(num_goals_++)] = g;
+}
+
+bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& camera, PostPercept* out) const {
+  const int u_begin = left ? g.bbox[0] : g.bbox[2], u_end = left ? g.bbox[2] : g.bbox[0], step = left ? 1 : -1;
+  // The post is the goal's nearest part at that end. Where every column's top is in the image, the
+  // goal's image height (300 mm over the range) shows it best: the base and the top both recede
+  // towards the back; else the base alone (nearer = lower in the image).
+  bool extent = true;
+  for (int u = g.bbox[0]; u <= g.bbox[2] && extent; ++u) {
+    const std::size_t k = static_cast<std::size_t>(u);
+    if (bottom_[k] >= 0 && contact_[k] && !top_ok_[k]) extent = false;
+  }
+  auto metric = [&](std::size_t k) { return extent ? bottom_[k] - top_[k] + 1 : bottom_[k]; };
+  int best = -1, p0 = -1, p1 = -1;  // the best column's metric and its columns (p0 the outermost)
+  for (int u = u_begin; u != u_end + step; u += step) {
+    const std::size_t k = static_cast<std::size_t>(u);
+    if (bottom_[k] < 0 || !contact_[k]) continue;  // hidden (a robot in front) or no goal there
+    const int m = metric(k);
+    const double rise = std::max(params_.post_rise_px, params_.post_rise_rel * (extent ? best : g.bbox[3] - g.bbox[1] + 1));
+    if (m > best) {
+      best = m;
+      p0 = p1 = u;
+    } else if (m == best && std::abs(u - p1) <= 1) {
+      p1 = u;
+    } else if (best >= 0 && m < best - rise) {
+      break;
+    }
+  }
+  if (best < 0) return false;
+  // The base row of the post's columns: the lowest of them.
+  int vbase = -1;
+  for (int u = std::min(p0, p1); u <= std::max(p0, p1); ++u) vbase = std::max(vbase, bottom_[static_cast<std::size_t>(u)]);
+  // Beside the post, outwards, the carpet: not the image's edge, not something in front.
+  const int uo = p0 - step;
+  if (uo < 0 || uo >= width_) return false;
+  bool carpet = false;
+  for (int v = vbase; v < height_ && v <= vbase + 1 + params_.contact_search_px; ++v) {
+    const int c = map_->row(v)[uo];
+    if (c == 0) continue;
+    carpet = c == classes_.green;
+    break;
+  }
+  if (!carpet) return false;
+  const double uc = 0.5 * (p0 + p1), vb = vbase + 0.5;
+  // The base on the ground, and, where the post's top is in the image, the top at the goal's height.
+  double gx, gy;
+  if (!camera.ground_point(uc, vb, &gx, &gy)) return false;
+  const double cxy[2] = {camera.T[0][3], camera.T[1][3]};
+  double d = std::hypot(gx - cxy[0], gy - cxy[1]);
+  double bearing[2] = {(gx - cxy[0]) / d, (gy - cxy[1]) / d};
+  out->top_cue = false;
+  const int um = static_cast<int>(std::floor(uc + 0.5));
+  const std::size_t km = static_cast<std::size_t>(um);
+  if (top_ok_[km] && top_[km] >= 0) {
+    const double us[2] = {uc, uc}, vs[2] = {vb, top_[km] - 0.5}, zs[2] = {0.0, params_.goal_height_mm};
+    double d2, b2[2], rms;
+    if (vertical_range(camera, us, vs, zs, 2, &d2, b2, &rms) && std::fabs(d2 - d) <= params_.cue_agreement * d) {
+      d = d2;
+      bearing[0] = b2[0];
+      bearing[1] = b2[1];
+      out->top_cue = true;
+    }
+  }
+  out->ground[0] = cxy[0] + d * bearing[0];
+  out->ground[1] = cxy[1] + d * bearing[1];
+  out->distance = std::hypot(out->ground[0], out->ground[1]);
+  if (out->distance > params_.max_range_mm) return false;
+  out->image[0] = uc;
+  out->image[1] = vb;
+  out->left = left;
+  return true;
+}
+
+}  // namespace cmdash

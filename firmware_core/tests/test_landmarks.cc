@@ -1,0 +1,301 @@
+// Goals and beacons on class maps cast from a tiny scene in the robot frame: green carpet on black,
+// beacons as banded cylinders, goals as three 20 mm walls, upright boxes for robots in front. The
+// truth (ground points, band order) follows from the scene, not from pixels drawn by hand.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "cmdash/landmarks.h"
+#include "cmdash/segmentation.h"
+#include "ers7_camera.h"
+#include "raycast.h"
+
+namespace {
+
+using cmdash::Camera;
+using cmdash::LandmarkColor;
+using cmdash_testing::ers7_camera;
+
+constexpr int kW = 208, kH = 160;
+constexpr std::uint8_t GREEN = 1, WHITE = 2, YELLOW = 4, SKY = 5, PINK = 6, RED = 7, BLACK = 9;
+
+struct Beacon {
+  double x, y;
+  std::uint8_t top, bottom;  // band classes, top first
+};
+struct Goal {  // front faces at x = front, opening towards -x, centred on y = cy
+  double front, cy;
+  std::uint8_t cls;
+};
+struct Occluder {  // an upright box (a robot), white with a red middle
+  double x, y, lx, ly, h;
+};
+
+struct Scene {
+  std::vector<Beacon> beacons;
+  std::vector<Goal> goals;
+  std::vector<Occluder> boxes;
+};
+
+// The ray o + t d against the vertical cylinder of radius r about (cx, cy), 0 <= z <= h: t and z of the entry.
+bool ray_cylinder(const double o[3], const double d[3], double cx, double cy, double r, double h, double* t, double* z) {
+  const double ox = o[0] - cx, oy = o[1] - cy;
+  const double a = d[0] * d[0] + d[1] * d[1], b = 2 * (ox * d[0] + oy * d[1]), c = ox * ox + oy * oy - r * r;
+  const double disc = b * b - 4 * a * c;
+  if (a < 1e-12 || disc < 0) return false;
+  *t = (-b - std::sqrt(disc)) / (2 * a);
+  *z = o[2] + *t * d[2];
+  return *t > 0 && *z >= 0 && *z <= h;
+}
+
+std::uint8_t cast(const Camera& cam, const Scene& s, double u, double v) {
+  double o[3], d[3];
+  cmdash_testing::pixel_ray(cam, u, v, o, d);
+  double best = 1e30;
+  std::uint8_t cls = BLACK;
+  if (d[2] < 0) {
+    const double t = -o[2] / d[2];
+    best = t;
+    cls = GREEN;
+  }
+  for (const Beacon& b : s.beacons) {
+    double t, z;
+    if (ray_cylinder(o, d, b.x, b.y, 50.0, 400.0, &t, &z) && t < best) {
+      best = t;
+      cls = z >= 300 ? b.top : z >= 200 ? b.bottom : WHITE;
+    }
+  }
+  for (const Goal& g : s.goals) {
+    const double walls[3][2][3] = {
+        {{g.front, g.cy + 400, 0}, {g.front + 300, g.cy + 420, 300}},
+        {{g.front, g.cy - 420, 0}, {g.front + 300, g.cy - 400, 300}},
+        {{g.front + 300, g.cy - 420, 0}, {g.front + 320, g.cy + 420, 300}},
+    };
+    for (const auto& w : walls) {
+      double t;
+      if (cmdash_testing::ray_box(o, d, w[0], w[1], &t) && t > 0 && t < best) {
+        best = t;
+        cls = g.cls;
+      }
+    }
+  }
+  for (const Occluder& b : s.boxes) {
+    const double lo[3] = {b.x - b.lx / 2, b.y - b.ly / 2, 0}, hi[3] = {b.x + b.lx / 2, b.y + b.ly / 2, b.h};
+    double t;
+    if (cmdash_testing::ray_box(o, d, lo, hi, &t) && t > 0 && t < best) {
+      best = t;
+      const double z = o[2] + t * d[2];
+      cls = z > 0.4 * b.h && z < 0.75 * b.h ? RED : WHITE;
+    }
+  }
+  return cls;
+}
+
+std::vector<std::uint8_t> draw(const Camera& cam, const Scene& s) {
+  std::vector<std::uint8_t> map(static_cast<std::size_t>(kW * kH));
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) map[static_cast<std::size_t>(v * kW + u)] = cast(cam, s, u, v);
+  return map;
+}
+
+struct Frame {
+  cmdash::Segmenter seg{params()};
+  cmdash::LandmarkDetector det{kW, kH};
+  std::vector<std::uint8_t> map;
+  static cmdash::SegmenterParams params() {
+    cmdash::SegmenterParams p;
+    p.width = kW;
+    p.height = kH;
+    return p;
+  }
+  cmdash::LandmarkStatus operator()(const Camera& cam, const Scene& s) {
+    map = draw(cam, s);
+    EXPECT_EQ(seg.process_class_map(cmdash::make_view(map.data(), kW, kH, 1)), cmdash::SegStatus::Ok);
+    return det.detect(seg, cam);
+  }
+};
+
+double rel_err(const double g[2], double x, double y) { return std::hypot(g[0] - x, g[1] - y) / std::hypot(x, y); }
+
+TEST(Landmarks, VerticalRangeIsExactOnExactCues) {
+  const Camera cam = ers7_camera(200, 0.1, 0.2);
+  // A vertical line 1200 mm ahead along bearing 0.15 rad: heights 0, 150, 300 projected.
+  const double bx = std::cos(0.15), by = std::sin(0.15);
+  double u[3], v[3], z[3] = {0, 150, 300};
+  const double cxy[2] = {cam.T[0][3], cam.T[1][3]};
+  for (int i = 0; i < 3; ++i) {
+    const double p[3] = {cxy[0] + 1200 * bx, cxy[1] + 1200 * by, z[i]};
+    ASSERT_TRUE(cam.project(p, &u[i], &v[i]));
+  }
+  double d, b[2], rms;
+  ASSERT_TRUE(cmdash::vertical_range(cam, u, v, z, 3, &d, b, &rms));
+  EXPECT_NEAR(d, 1200, 1e-6);
+  EXPECT_NEAR(b[0], bx, 1e-9);
+  EXPECT_NEAR(b[1], by, 1e-9);
+  EXPECT_LT(rms, 1e-6);
+  // A single cue at the camera's own height fixes nothing.
+  const double zh[1] = {200};
+  double uh[1], vh[1];
+  const double ph[3] = {cxy[0] + 1000, cxy[1], 200};
+  ASSERT_TRUE(cam.project(ph, &uh[0], &vh[0]));
+  EXPECT_FALSE(cmdash::vertical_range(cam, uh, vh, zh, 1, &d, b, &rms));
+}
+
+TEST(Landmarks, ImageUpPointsUpForALevelCamera) {
+  double du, dv;
+  cmdash::image_up(ers7_camera(200, 0.0), 50, 30, &du, &dv);
+  EXPECT_NEAR(du, 0, 1e-9);
+  EXPECT_NEAR(dv, -1, 1e-9);
+}
+
+struct BeaconCase {
+  double height, tilt, pan, roll, x, y;
+};
+
+class BeaconRange : public ::testing::TestWithParam<BeaconCase> {};
+
+TEST_P(BeaconRange, FoundWithItsBandsAndGroundPoint) {
+  const BeaconCase c = GetParam();
+  const Camera cam = ers7_camera(c.height, c.tilt, c.pan, c.roll);
+  for (int order = 0; order < 2; ++order) {
+    Scene s;
+    s.beacons.push_back(order == 0 ? Beacon{c.x, c.y, PINK, YELLOW} : Beacon{c.x, c.y, SKY, PINK});
+    Frame run;
+    ASSERT_EQ(run(cam, s), cmdash::LandmarkStatus::Ok);
+    ASSERT_EQ(run.det.num_beacons(), 1) << c.x << " " << c.y;
+    const auto& b = run.det.beacons()[0];
+    EXPECT_EQ(b.top, order == 0 ? LandmarkColor::Pink : LandmarkColor::Skyblue);
+    EXPECT_EQ(b.bottom, order == 0 ? LandmarkColor::Yellow : LandmarkColor::Pink);
+    EXPECT_LT(rel_err(b.ground, c.x, c.y), 0.05) << b.ground[0] << " " << b.ground[1];
+    double u, v;
+    const double p[3] = {c.x, c.y, 300};
+    ASSERT_TRUE(cam.project(p, &u, &v));
+    EXPECT_LT(std::hypot(b.image[0] - u, b.image[1] - v), 2.0);
+    EXPECT_GE(b.cues, 2);
+    EXPECT_EQ(run.det.num_goals(), 0);  // a band is no goal
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Poses, BeaconRange,
+                         ::testing::Values(BeaconCase{200, 0.05, 0.0, 0.0, 1200, 100},
+                                           BeaconCase{150, 0.0, 0.3, 0.03, 2000, 600},
+                                           BeaconCase{270, 0.1, -0.2, -0.05, 900, -250},
+                                           BeaconCase{250, -0.05, 0.0, 0.0, 2800, 0},
+                                           BeaconCase{130, -0.1, 0.0, 0.06, 900, 50}));
+
+struct GoalCase {
+  double height, tilt, pan, roll, front, cy;
+};
+
+class GoalPosts : public ::testing::TestWithParam<GoalCase> {};
+
+TEST_P(GoalPosts, PostsWhereTheyMeetTheCarpet) {
+  const GoalCase c = GetParam();
+  const Camera cam = ers7_camera(c.height, c.tilt, c.pan, c.roll);
+  Scene s;
+  s.goals.push_back(Goal{c.front, c.cy, YELLOW});
+  Frame run;
+  ASSERT_EQ(run(cam, s), cmdash::LandmarkStatus::Ok);
+  ASSERT_EQ(run.det.num_goals(), 1);
+  const auto& g = run.det.goals()[0];
+  EXPECT_EQ(g.color, LandmarkColor::Yellow);
+  // Every post in view is found, near where it truly is.
+  const double posts[2][2] = {{c.front, c.cy + 410}, {c.front, c.cy - 410}};
+  int in_view = 0;
+  for (const auto& p : posts) {
+    double u, v;
+    const double q[3] = {p[0], p[1], 0};
+    if (!cam.project(q, &u, &v) || u < 1 || u > kW - 2 || v < 0 || v > kH - 2) continue;
+    ++in_view;
+    bool found = false;
+    for (int k = 0; k < g.num_posts; ++k) {
+      const auto& d = g.posts[k];
+      if (std::hypot(d.image[0] - u, d.image[1] - v) <= 3.0) {
+        found = true;
+        EXPECT_LT(rel_err(d.ground, p[0], p[1]), 0.05);
+      }
+    }
+    EXPECT_TRUE(found) << "post at " << p[0] << ", " << p[1] << " (" << u << ", " << v << ")";
+  }
+  EXPECT_EQ(g.num_posts, in_view);
+}
+
+INSTANTIATE_TEST_SUITE_P(Poses, GoalPosts,
+                         ::testing::Values(GoalCase{200, 0.05, 0.0, 0.0, 2000, 0},       // head on
+                                           GoalCase{250, 0.1, 0.35, 0.02, 1500, 700},    // from the right
+                                           GoalCase{150, 0.0, -0.3, -0.03, 1800, -600},  // from the left
+                                           GoalCase{230, 0.2, 0.0, 0.0, 1000, 300}));    // close, one post cut
+
+TEST(Landmarks, AHiddenPostIsNotReported) {
+  const Camera cam = ers7_camera(200, 0.05);
+  Scene s;
+  s.goals.push_back(Goal{2000, 0, SKY});
+  s.boxes.push_back(Occluder{1200, 250, 180, 120, 270});  // a robot in front of the left post
+  Frame run;
+  ASSERT_EQ(run(cam, s), cmdash::LandmarkStatus::Ok);
+  ASSERT_EQ(run.det.num_goals(), 1);
+  const auto& g = run.det.goals()[0];
+  EXPECT_EQ(g.color, LandmarkColor::Skyblue);
+  ASSERT_EQ(g.num_posts, 1);
+  EXPECT_LT(rel_err(g.posts[0].ground, 2000, -410), 0.05);
+}
+
+TEST(Landmarks, BeaconsAndAGoalTogether) {
+  const Camera cam = ers7_camera(220, 0.05, 0.1);
+  Scene s;
+  s.goals.push_back(Goal{2600, -200, YELLOW});
+  s.beacons.push_back(Beacon{1600, 700, PINK, YELLOW});
+  s.beacons.push_back(Beacon{1400, -600, YELLOW, PINK});
+  Frame run;
+  ASSERT_EQ(run(cam, s), cmdash::LandmarkStatus::Ok);
+  EXPECT_EQ(run.det.num_beacons(), 2);
+  ASSERT_EQ(run.det.num_goals(), 1);
+  EXPECT_EQ(run.det.goals()[0].num_posts, 2);
+}
+
+TEST(Landmarks, CapacityOverflowIsCounted) {
+  const Camera cam = ers7_camera(220, 0.05);
+  Scene s;
+  s.beacons.push_back(Beacon{1600, 400, PINK, YELLOW});
+  s.beacons.push_back(Beacon{1500, -400, YELLOW, PINK});
+  cmdash::LandmarkParams p;
+  p.max_beacons = 1;
+  Frame run;
+  run.det = cmdash::LandmarkDetector(kW, kH, p);
+  ASSERT_EQ(run(cam, s), cmdash::LandmarkStatus::Ok);
+  EXPECT_EQ(run.det.num_beacons(), 1);
+  EXPECT_EQ(run.det.dropped(), 1);
+}
+
+TEST(Landmarks, EmptyFieldAndBadInputs) {
+  const Camera cam = ers7_camera(220, 0.1);
+  Frame run;
+  ASSERT_EQ(run(cam, Scene{}), cmdash::LandmarkStatus::Ok);
+  EXPECT_EQ(run.det.num_beacons(), 0);
+  EXPECT_EQ(run.det.num_goals(), 0);
+  // A detector of another size refuses the frame.
+  cmdash::LandmarkDetector other(100, 80);
+  EXPECT_EQ(other.detect(run.seg, cam), cmdash::LandmarkStatus::BadMap);
+  // Looking straight down: no horizon.
+  EXPECT_EQ(run.det.detect(run.seg, ers7_camera(220, 3.14159265358979 / 2)), cmdash::LandmarkStatus::NoHorizon);
+}
+
+TEST(Landmarks, ANonBeaconPairTooWideForItsRangeIsRejected) {
+  // A pink and a yellow box stacked, 600 mm wide: coloured like a beacon, far too wide for one.
+  const Camera cam = ers7_camera(200, 0.0);
+  Scene s;
+  s.boxes.clear();
+  Frame run;
+  run.map.assign(static_cast<std::size_t>(kW * kH), GREEN);
+  for (int v = 0; v < 80; ++v)
+    for (int u = 60; u < 150; ++u) run.map[static_cast<std::size_t>(v * kW + u)] = v < 40 ? PINK : YELLOW;
+  for (int v = 0; v < 79; ++v)
+    for (int u = 0; u < kW; ++u)
+      if (u < 60 || u >= 150) run.map[static_cast<std::size_t>(v * kW + u)] = BLACK;
+  ASSERT_EQ(run.seg.process_class_map(cmdash::make_view(run.map.data(), kW, kH, 1)), cmdash::SegStatus::Ok);
+  ASSERT_EQ(run.det.detect(run.seg, cam), cmdash::LandmarkStatus::Ok);
+  EXPECT_EQ(run.det.num_beacons(), 0);
+}
+
+}  // namespace
