@@ -28,6 +28,7 @@ Rules (documented in docs/synth.md):
   `radius_px` = fx * R / sqrt(D^2 - R^2) (D: camera to centre), `robot` the ball's ground position
   (its centre is R above it). Extra keys: `pixels`, `occluded` (something hides more than 10% of
   its silhouette in the image), `truncated` (the silhouette is cut by the image border). Else null.
+- `goals`, `beacons`: synth/landmark_truth.py.
 """
 
 from __future__ import annotations
@@ -284,5 +285,9 @@ class FrameTruth:
                 "occluded": bool(seen < 0.9 * sil), "truncated": trunc}
 
     def all(self, render: Render) -> dict:
+        from .landmark_truth import LandmarkTruth
+
+        lm = LandmarkTruth(self)
         return {"lines": self.lines(), "corners": self.corners(), "center_circle": self.center_circle(),
-                "robots": self.robots(render), "ball": self.ball(render)}
+                "robots": self.robots(render), "ball": self.ball(render), "goals": lm.goals(render),
+                "beacons": lm.beacons()}

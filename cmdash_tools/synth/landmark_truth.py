@@ -1,0 +1,151 @@
+"""The truth of a rendered frame's goals and beacons (docs/formats.md "Truth and detections";
+rules in docs/synth.md, "Truth").
+
+- `goals`: each goal of which some pixel's centre ray sees a wall. `posts`: its posts whose point
+  (the middle of a side wall's front face at the carpet, `Field.goal_posts`) is in the image and
+  not hidden; `image` its projection, `robot` the ground point. *extra*: `side` ("left": the post
+  at the goal's larger field y), `visible_fraction` (share of the post's front-face centre line,
+  13 points from 0 to 300 mm, in the image and not hidden).
+- `beacons`: each beacon some of whose band pixels are seen. `bands` top first; `image` the
+  projection of the axis point 300 mm up (the band border), `robot` the ground point under the
+  axis. *extra*: `visible_fraction` = the smaller of the two bands' visible shares (pixel centres
+  whose ray meets the band, inside the image and not hidden, over all pixel centres whose ray meets
+  it, inside the image or not), `band_pixels` (visible pixels of each band, top first),
+  `base_visible` (the same share for the white base), `field` (the beacon's field position).
+
+Hidden: something (robot, ball, goal, beacon) is nearer on the ray than the point, by more than
+POINT_TOL_MM (the point lies on a wall itself, so the wall's own face must not hide it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .scene import OBJ_BEACON, OBJ_GOAL
+
+POINT_TOL_MM = 5.0
+POST_SAMPLES = 13
+
+
+class LandmarkTruth:
+    """Goal and beacon truth of one frame, from a truth.FrameTruth's scene, camera and pose."""
+
+    def __init__(self, ft):
+        self.ft = ft
+        self.field = ft.field
+        self.cam = ft.cam
+
+    def _in_image(self, uv: np.ndarray, front: np.ndarray) -> np.ndarray:
+        W, H = self.cam.width, self.cam.height
+        return front & (uv[:, 0] >= -0.5) & (uv[:, 0] <= W - 0.5) & (uv[:, 1] >= -0.5) & (uv[:, 1] <= H - 0.5)
+
+    def _unhidden(self, p_field3: np.ndarray) -> np.ndarray:
+        """Which field-frame 3-D points (N, 3) nothing hides from the camera (ground excluded)."""
+        o = self.ft.o_field
+        D = p_field3 - o
+        hits = self.ft.scene.cast(o, D, ground=False)
+        return hits.t >= 1.0 - POINT_TOL_MM / np.maximum(np.linalg.norm(D, axis=1), 1.0)
+
+    def _seen(self, p_field3: np.ndarray) -> np.ndarray:
+        pr = self.ft.to_robot(p_field3[:, :2])
+        uv, front = self.cam.project(np.column_stack([pr, p_field3[:, 2]]))
+        ok = self._in_image(uv, front)
+        if ok.any():
+            j = np.nonzero(ok)[0]
+            ok[j] = self._unhidden(p_field3[j])
+        return ok
+
+    # --- goals
+    def goals(self, render) -> list[dict]:
+        from ..model.classes import CANONICAL_CLASSES
+
+        out = []
+        hz = np.linspace(0.0, self.field.goal_height, POST_SAMPLES)
+        for g in self.field.goals:
+            colour = g["color"]
+            k = CANONICAL_CLASSES.index(colour) if colour in CANONICAL_CLASSES else -1
+            if not np.any((render.centre_obj == OBJ_GOAL) & (render.mask == k)):
+                continue
+            posts = []
+            for side, p in zip(("left", "right"), self.field.goal_posts(g)):
+                base = np.array([[p[0], p[1], 0.0]])
+                if not self._seen(base)[0]:
+                    continue
+                col = np.column_stack([np.full(POST_SAMPLES, p[0]), np.full(POST_SAMPLES, p[1]), hz])
+                frac = float(self._seen(col).mean())
+                pr = self.ft.to_robot(p)[0]
+                uv, _ = self.cam.project(pr[None, :])
+                posts.append({"image": uv[0].tolist(), "robot": pr.tolist(), "side": side,
+                              "visible_fraction": round(frac, 3)})
+            out.append({"color": colour, "posts": posts})
+        return out
+
+    # --- beacons
+    def _silhouette(self, pos: np.ndarray):
+        """Pixel centres (u, v) around the beacon's image (also outside the image) whose rays meet
+        its cylinder, with the height (mm) and field point where they first do."""
+        f = self.field
+        R, H = f.beacon_diameter / 2, f.beacon_height
+        pr = self.ft.to_robot(pos)[0]
+        box = np.array([[pr[0] + sx * R, pr[1] + sy * R, z] for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, H)])
+        uv, front = self.cam.project(box)
+        if not front.all():
+            return None
+        W, Hh = self.cam.width, self.cam.height
+        u0, u1 = math.floor(uv[:, 0].min()) - 1, math.ceil(uv[:, 0].max()) + 1
+        v0, v1 = math.floor(uv[:, 1].min()) - 1, math.ceil(uv[:, 1].max()) + 1
+        # Only beacons near the image matter; a silhouette far off the image has no pixel in it.
+        if u1 < 0 or v1 < 0 or u0 > W - 1 or v0 > Hh - 1 or (u1 - u0) * (v1 - v0) > 400_000:
+            return None
+        vv, uu = np.mgrid[v0:v1 + 1, u0:u1 + 1]
+        uu, vv = uu.ravel().astype(float), vv.ravel().astype(float)
+        rays_r = self.cam.rays(uu, vv)
+        o_r = self.cam.T_robot_camera[:3, 3]
+        dx, dy = rays_r[:, 0], rays_r[:, 1]
+        ox, oy = o_r[0] - pr[0], o_r[1] - pr[1]
+        a = dx * dx + dy * dy
+        b = 2 * (ox * dx + oy * dy)
+        c = ox * ox + oy * oy - R * R
+        disc = b * b - 4 * a * c
+        ok = (disc >= 0) & (a > 1e-12)
+        t = (-b - np.sqrt(np.where(ok, disc, 0.0))) / (2 * np.where(a > 1e-12, a, 1.0))
+        z = o_r[2] + t * rays_r[:, 2]
+        ok &= (t > 0) & (z >= 0) & (z <= H)
+        p_r = o_r + t[:, None] * rays_r
+        p_f = np.column_stack([self.ft.to_field(p_r[:, :2]), p_r[:, 2]])
+        return uu[ok], vv[ok], z[ok], p_f[ok]
+
+    def beacons(self) -> list[dict]:
+        f = self.field
+        border, base = f.beacon_border_height, f.beacon_base_height
+        out = []
+        for b in f.beacons:
+            pos = np.array(b["position"], float)
+            sil = self._silhouette(pos)
+            if sil is None:
+                continue
+            uu, vv, z, p_f = sil
+            W, H = self.cam.width, self.cam.height
+            inside = (uu >= 0) & (uu <= W - 1) & (vv >= 0) & (vv <= H - 1)
+            seen = inside.copy()
+            if seen.any():
+                j = np.nonzero(seen)[0]
+                o = self.ft.o_field
+                D = p_f[j] - o
+                hits = self.ft.scene.cast(o, D, ground=False)
+                # The beacon itself is the nearest hit at t = 1; anything nearer hides it.
+                near = hits.t >= 1.0 - POINT_TOL_MM / np.maximum(np.linalg.norm(D, axis=1), 1.0)
+                seen[j] = near & (hits.obj == OBJ_BEACON)
+            parts = [z >= border, (z >= base) & (z < border), z < base]
+            shares = [float(seen[m].sum()) / max(int(m.sum()), 1) for m in parts]
+            counts = [int(seen[m].sum()) for m in parts[:2]]
+            if sum(counts) == 0:
+                continue
+            pr = self.ft.to_robot(pos)[0]
+            uv, _ = self.cam.project(np.array([[pr[0], pr[1], border]]))
+            out.append({"bands": list(b["bands"]), "image": uv[0].tolist(), "robot": pr.tolist(),
+                        "visible_fraction": round(min(shares[0], shares[1]), 3), "band_pixels": counts,
+                        "base_visible": round(shares[2], 3), "field": pos.tolist()})
+        return out
