@@ -32,7 +32,7 @@ def _check_source(tables, masks, detections=None):
 @json_option
 @run_command
 def detect_cmd(set_path, out, tables, masks, force, as_json):
-    """Run the onboard detectors (lines, corners, centre circle, robots, ball) on every frame of SET.
+    """Run the onboard detectors (lines, corners, centre circle, robots, ball, goals, beacons) on every frame of SET.
 
     Writes cmdash-detections/1: image coordinates (px) and robot-frame ground points (mm) per item.
     """
@@ -50,7 +50,8 @@ def detect_cmd(set_path, out, tables, masks, force, as_json):
     c = summary["counts"]
     emit(summary, as_json,
          [f"{summary['frames']} frames ({summary['source']}): {c['lines']} lines, {c['corners']} corners, "
-          f"{c['center_circle']} centre circles, {c['robots']} robots, {c['ball']} balls",
+          f"{c['center_circle']} centre circles, {c['robots']} robots, {c['ball']} balls, "
+          f"{c.get('goal_posts', 0)} goal posts, {c.get('beacons', 0)} beacons",
           f"  detectors {summary['detector_ms_per_frame']:.3f} ms/frame; written {out}"])
 
 
@@ -118,6 +119,12 @@ def eval_vision_cmd(set_path, out, tables, masks, baselines, samples, detections
         if "baseline_lsd_ms_per_frame" in sp:
             s += f"   | LSD baseline {sp['baseline_lsd_ms_per_frame']:.3f} ms/frame   x{sp['speedup_vs_lsd']:.1f} faster"
         lines.append(s)
+    for part, label in (("goal_posts", "goal posts"), ("beacons", "beacons")):
+        r = f.get(part, {})
+        lines.append(f"  {label} within 3 m, half in view: recall {_pct(r.get('recall'))}, precision "
+                     f"{_pct(r.get('precision'))}, median distance error {_pct(r.get('distance_error_median_rel'))} "
+                     f"of the distance (n={r.get('true')}, false {r.get('false_positives')}"
+                     + (f", wrong identity {r.get('identity_errors')}" if part == "beacons" else "") + ")")
     if "robots" in f:
         for band, label in (("within", "within 1.2 m"), ("beyond", "beyond 1.2 m")):
             r = f["robots"].get(band, {})

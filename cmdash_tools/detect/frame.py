@@ -8,7 +8,8 @@ Where class maps come from (`FrameSource`):
 
 `detect_frame` returns one frame's detections in the schema of docs/formats.md ("Truth and
 detections"): lines, corners and the centre circle from the line stage (detect/lines.py), robots and the
-ball from the robot stage (detect/robots.py) when it is available. Image coordinates in pixels, robot
+ball from the robot stage (detect/robots.py) when it is available, goals and beacons from the landmark
+stage (detect/landmarks.py). Image coordinates in pixels, robot
 frame in mm, headings in rad.
 """
 
@@ -112,9 +113,12 @@ def detect_frame(classmap: np.ndarray, camera: Camera, classes, line_params: dic
     available and `robots`), then lines, corners and the centre circle, with the robots' boxes as the
     line stage's occluders. `camera` carries the frame's pose; `frame` (optional, the corrected Y, U, V
     frame the map came from) lets the line stage find lines too thin for the map."""
+    from .landmarks import detect_landmarks
+
     rb = detect_robots(classmap, camera, classes) if robots else {}
     out = detect_lines(classmap, camera, classes, params=line_params, occluders=robot_boxes(rb), frame=frame)
     out.update(rb)
+    out.update(detect_landmarks(classmap, camera, classes))
     return out
 
 
@@ -136,7 +140,7 @@ def detect_set(set_path: str | Path, tables: str | Path | None = None, masks: bo
     _check_posed(imageset)
     src = FrameSource(imageset, tables=tables, masks=masks)
     frames, seconds = [], 0.0
-    counts = {"lines": 0, "corners": 0, "center_circle": 0, "robots": 0, "ball": 0}
+    counts = {"lines": 0, "corners": 0, "center_circle": 0, "robots": 0, "ball": 0, "goal_posts": 0, "beacons": 0}
     it = range(len(imageset))
     bar = progress(it) if progress else contextlib.nullcontext(it)
     with bar as frames_iter:
@@ -153,6 +157,8 @@ def detect_set(set_path: str | Path, tables: str | Path | None = None, masks: bo
             counts["center_circle"] += det["center_circle"] is not None
             counts["robots"] += len(det.get("robots", []))
             counts["ball"] += det.get("ball") is not None
+            counts["goal_posts"] += sum(len(g["posts"]) for g in det.get("goals", []))
+            counts["beacons"] += len(det.get("beacons", []))
     doc = {"format": DETECTIONS_FORMAT, "set": str(imageset.root), "source": src.kind,
            "tables": None if src.tables is None else str(src.tables), "frames": frames}
     summary = {"set": str(imageset.root), "frames": len(frames), "source": src.kind, "counts": counts,

@@ -375,6 +375,13 @@ def overlay(frame_yuv: np.ndarray, truth: dict, det: dict, baseline: dict | None
             cv2.rectangle(img, P((b[0] - 0.5, b[1] - 0.5)), P((b[2] + 0.5, b[3] + 0.5)), col, 1)
         if d.get("ball"):
             cv2.circle(img, P(d["ball"]["image"]), max(2, int(d["ball"]["radius_px"] * scale)), col, 1)
+        for g in d.get("goals") or []:
+            for p in g.get("posts") or []:
+                cv2.drawMarker(img, P(p["image"]), col, cv2.MARKER_TRIANGLE_UP, 5 * scale, 1)
+        for b in d.get("beacons") or []:
+            cv2.drawMarker(img, P(b["image"]), col, cv2.MARKER_DIAMOND, 5 * scale, 1)
+            cv2.putText(img, "".join(c[0] for c in b.get("bands", [])), (P(b["image"])[0] + 3 * scale, P(b["image"])[1]),
+                        cv2.FONT_HERSHEY_SIMPLEX, 0.35, col, 1, cv2.LINE_AA)
 
     draw(truth, _color((60, 230, 60)), 1, True)
     if baseline is not None:
@@ -387,7 +394,8 @@ def _pick_samples(imageset, n: int) -> list[int]:
     """Frames to draw: the richest in truth first (lines, corners, a circle), spread over the set."""
     def richness(i):
         t = imageset.frames[i].truth or {}
-        return len(t.get("lines") or []) + 2 * len(t.get("corners") or []) + 3 * (t.get("center_circle") is not None)
+        return (len(t.get("lines") or []) + 2 * len(t.get("corners") or []) + 3 * (t.get("center_circle") is not None)
+                + 3 * len(t.get("beacons") or []) + 3 * sum(len(g.get("posts") or []) for g in t.get("goals") or []))
 
     order = sorted(range(len(imageset)), key=lambda i: (-richness(i), i))
     return sorted(order[:n])
@@ -413,6 +421,8 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
 
     from ..detect.frame import (DETECTIONS_FORMAT, FrameSource, _check_posed, detect_lines, detect_robots,
                                 robot_boxes, robots_available)
+    from ..detect.landmarks import detect_landmarks
+    from .landmarks import landmark_targets, score_beacons, score_posts
     from ..errors import DataError
     from ..io.atomic import atomic_dir, write_json
     from ..io.imageset import load_imageset
@@ -438,7 +448,7 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
     src = None if given is not None else FrameSource(imageset, tables=tables, masks=masks)
     have_robots = robots_available()
     pairs, base_pairs, robot_base_pairs, doc_frames = [], [], [], []
-    t_ours = t_base = 0.0
+    t_ours = t_base = t_landmarks = 0.0
     draw_ids = set(_pick_samples(imageset, samples))
     drawings = []
     it = range(len(imageset))
@@ -463,6 +473,9 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
             det = detect_lines(cm, cam, src.classes, params=line_params, occluders=boxes, frame=yuv)
             t_ours += time.perf_counter() - t0
             det.update(rb)
+            t0 = time.perf_counter()
+            det.update(detect_landmarks(cm, cam, src.classes))
+            t_landmarks += time.perf_counter() - t0
             pairs.append((truth, det))
             doc_frames.append({"id": fr.id, "detections": det})
             base = None
@@ -487,13 +500,16 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
                "detections": None if detections is None else str(detections), "baselines": list(baselines),
                "lines": _strip(score_lines(pairs)), "corners": score_corners(pairs),
                "center_circle": score_circle(pairs), "lines_by_width": lines_by_width(pairs),
-               "speed": {} if given is not None else {"line_stage_ms_per_frame": 1000 * t_ours / n}}
+               "goal_posts": score_posts(pairs), "beacons": score_beacons(pairs),
+               "speed": {} if given is not None else {"line_stage_ms_per_frame": 1000 * t_ours / n,
+                                                      "landmark_stage_ms_per_frame": 1000 * t_landmarks / n}}
     if have_robots:
         from .robots import score_ball, score_robots
 
         figures["robots"] = score_robots(pairs)
         figures["ball"] = score_ball(pairs)
     figures["targets"] = targets_report(figures)
+    figures["targets"].update(landmark_targets(figures))
     if have_robots:
         from .robots import robot_targets
 
@@ -568,6 +584,8 @@ def _write_report(rep, figures: dict, drawings: list) -> None:
         sp = figures["speed"]
         rows.append(["line stage ms/frame", _fmt(sp["line_stage_ms_per_frame"]), _fmt(sp["baseline_lsd_ms_per_frame"])])
         rep.table(["figure", "ours", "LSD baseline"], rows)
+    for part in ("goal_posts", "beacons"):
+        rep.table(["figure", "value"], [[k, _fmt(v)] for k, v in figures[part].items()], part.replace("_", " "))
     for part in ("robots", "ball"):
         if part in figures:
             d = figures[part]

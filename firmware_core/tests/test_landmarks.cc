@@ -9,95 +9,21 @@
 #include "cmdash/landmarks.h"
 #include "cmdash/segmentation.h"
 #include "ers7_camera.h"
-#include "raycast.h"
+#include "landmark_scene.h"
 
 namespace {
 
 using cmdash::Camera;
 using cmdash::LandmarkColor;
+using cmdash_testing::Beacon;
+using cmdash_testing::draw;
 using cmdash_testing::ers7_camera;
+using cmdash_testing::Goal;
+using cmdash_testing::Occluder;
+using cmdash_testing::Scene;
+using namespace cmdash_testing::landmark_classes;
 
-constexpr int kW = 208, kH = 160;
-constexpr std::uint8_t GREEN = 1, WHITE = 2, YELLOW = 4, SKY = 5, PINK = 6, RED = 7, BLACK = 9;
-
-struct Beacon {
-  double x, y;
-  std::uint8_t top, bottom;  // band classes, top first
-};
-struct Goal {  // front faces at x = front, opening towards -x, centred on y = cy
-  double front, cy;
-  std::uint8_t cls;
-};
-struct Occluder {  // an upright box (a robot), white with a red middle
-  double x, y, lx, ly, h;
-};
-
-struct Scene {
-  std::vector<Beacon> beacons;
-  std::vector<Goal> goals;
-  std::vector<Occluder> boxes;
-};
-
-// The ray o + t d against the vertical cylinder of radius r about (cx, cy), 0 <= z <= h: t and z of the entry.
-bool ray_cylinder(const double o[3], const double d[3], double cx, double cy, double r, double h, double* t, double* z) {
-  const double ox = o[0] - cx, oy = o[1] - cy;
-  const double a = d[0] * d[0] + d[1] * d[1], b = 2 * (ox * d[0] + oy * d[1]), c = ox * ox + oy * oy - r * r;
-  const double disc = b * b - 4 * a * c;
-  if (a < 1e-12 || disc < 0) return false;
-  *t = (-b - std::sqrt(disc)) / (2 * a);
-  *z = o[2] + *t * d[2];
-  return *t > 0 && *z >= 0 && *z <= h;
-}
-
-std::uint8_t cast(const Camera& cam, const Scene& s, double u, double v) {
-  double o[3], d[3];
-  cmdash_testing::pixel_ray(cam, u, v, o, d);
-  double best = 1e30;
-  std::uint8_t cls = BLACK;
-  if (d[2] < 0) {
-    const double t = -o[2] / d[2];
-    best = t;
-    cls = GREEN;
-  }
-  for (const Beacon& b : s.beacons) {
-    double t, z;
-    if (ray_cylinder(o, d, b.x, b.y, 50.0, 400.0, &t, &z) && t < best) {
-      best = t;
-      cls = z >= 300 ? b.top : z >= 200 ? b.bottom : WHITE;
-    }
-  }
-  for (const Goal& g : s.goals) {
-    const double walls[3][2][3] = {
-        {{g.front, g.cy + 400, 0}, {g.front + 300, g.cy + 420, 300}},
-        {{g.front, g.cy - 420, 0}, {g.front + 300, g.cy - 400, 300}},
-        {{g.front + 300, g.cy - 420, 0}, {g.front + 320, g.cy + 420, 300}},
-    };
-    for (const auto& w : walls) {
-      double t;
-      if (cmdash_testing::ray_box(o, d, w[0], w[1], &t) && t > 0 && t < best) {
-        best = t;
-        cls = g.cls;
-      }
-    }
-  }
-  for (const Occluder& b : s.boxes) {
-    const double lo[3] = {b.x - b.lx / 2, b.y - b.ly / 2, 0}, hi[3] = {b.x + b.lx / 2, b.y + b.ly / 2, b.h};
-    double t;
-    if (cmdash_testing::ray_box(o, d, lo, hi, &t) && t > 0 && t < best) {
-      best = t;
-      const double z = o[2] + t * d[2];
-      cls = z > 0.4 * b.h && z < 0.75 * b.h ? RED : WHITE;
-    }
-  }
-  return cls;
-}
-
-std::vector<std::uint8_t> draw(const Camera& cam, const Scene& s) {
-  std::vector<std::uint8_t> map(static_cast<std::size_t>(kW * kH));
-  for (int v = 0; v < kH; ++v)
-    for (int u = 0; u < kW; ++u) map[static_cast<std::size_t>(v * kW + u)] = cast(cam, s, u, v);
-  return map;
-}
+constexpr int kW = cmdash_testing::kLandmarkW, kH = cmdash_testing::kLandmarkH;
 
 struct Frame {
   cmdash::Segmenter seg{params()};
