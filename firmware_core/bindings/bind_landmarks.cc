@@ -117,6 +117,7 @@ void bind_landmarks(nb::module_& m) {
       .def_rw("min_goal_area", &P::min_goal_area)
       .def_rw("goal_region_share", &P::goal_region_share)
       .def_rw("contact_search_px", &P::contact_search_px)
+      .def_rw("line_px", &P::line_px)
       .def_rw("post_rise_px", &P::post_rise_px)
       .def_rw("post_rise_rel", &P::post_rise_rel)
       .def_rw("cue_agreement", &P::cue_agreement)

@@ -60,12 +60,7 @@ void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int
         top_[k] = v;
         break;
       }
-    for (int v = bottom_[k] + 1; v < height_ && v <= bottom_[k] + 1 + params_.contact_search_px; ++v) {
-      const int c = map_->row(v)[u];
-      if (c == 0) continue;
-      contact_[k] = c == classes_.green;
-      break;
-    }
+    contact_[k] = carpet_below(u, bottom_[k]);
     top_ok_[k] = top_[k] > 0 && map_->row(top_[k] - 1)[u] != cls;
   }
   // Steps 3-4: a post at each end; one post when both ends find the same.
@@ -79,6 +74,20 @@ void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int
     return;
   }
   goals_[static_cast<std::size_t>(num_goals_++)] = g;
+}
+
+// Whether the ground follows below pixel (u, v): within contact_search_px unnamed pixels and a field
+// line (the goal line runs along the posts' front: its white, at most line_px, lies between), green.
+bool LandmarkDetector::carpet_below(int u, int v) const {
+  int unnamed = 0, white = 0;
+  for (int r = v + 1; r < height_; ++r) {
+    const int c = map_->row(r)[u];
+    if (c == classes_.green) return true;
+    if (c == 0 && ++unnamed <= params_.contact_search_px) continue;
+    if (c == classes_.white && ++white <= params_.line_px) continue;
+    return false;
+  }
+  return false;
 }
 
 bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& camera, PostPercept* out) const {
@@ -114,14 +123,7 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   // Beside the post, outwards, the carpet: not the image's edge, not something in front.
   const int uo = p0 - step;
   if (uo < 0 || uo >= width_) return false;
-  bool carpet = false;
-  for (int v = vbase; v < height_ && v <= vbase + 1 + params_.contact_search_px; ++v) {
-    const int c = map_->row(v)[uo];
-    if (c == 0) continue;
-    carpet = c == classes_.green;
-    break;
-  }
-  if (!carpet) return false;
+  if (!carpet_below(uo, vbase - 1)) return false;
   const double uc = 0.5 * (p0 + p1), vb = vbase + 0.5;
   // The base on the ground, and, where the post's top is in the image, the top at the goal's height.
   double gx, gy;

@@ -62,9 +62,11 @@ struct LandmarkParams {
   double goal_region_share = 0.02;   // other regions of its colour join it from this share of its area
   int contact_search_px = 2;         // below a column's lowest goal pixel, the carpet within this many
                                      // pixels (unnamed mixed pixels between)
+  int line_px = 3;                   // ... and a field line's white up to this many pixels (the goal line
+                                     // runs right in front of the posts)
   double post_rise_px = 2.0;         // the outline rising this far from a post ends the search for it
   double post_rise_rel = 0.05;       // ... or this share of the post's image height (or the goal's), when larger
-  double cue_agreement = 0.25;       // a post's top cue is kept when its range agrees with the base's
+  double cue_agreement = 0.1;        // a post's top cue is kept when its range agrees with the base's
   double max_range_mm = 8000.0;      // landmarks farther away are dropped
   int max_beacons = 4;
   int max_goals = 2;
@@ -135,6 +137,7 @@ class LandmarkDetector {
                       BeaconPercept* out);
   void find_goal(const Segmenter& seg, const Camera& camera, int cls, LandmarkColor color);
   bool find_post(const GoalPercept& g, bool left, const Camera& camera, PostPercept* out) const;
+  bool carpet_below(int u, int v) const;
   int cls_at(double u, double v) const;  // class at the nearest pixel, -1 outside the image
   bool used(int region) const;
 
