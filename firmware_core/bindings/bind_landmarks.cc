@@ -120,6 +120,7 @@ void bind_landmarks(nb::module_& m) {
       .def_rw("line_px", &P::line_px)
       .def_rw("post_rise_px", &P::post_rise_px)
       .def_rw("post_rise_rel", &P::post_rise_rel)
+      .def_rw("post_height_ratio", &P::post_height_ratio)
       .def_rw("cue_agreement", &P::cue_agreement)
       .def_rw("max_range_mm", &P::max_range_mm);
   using C = cmdash::LandmarkClasses;

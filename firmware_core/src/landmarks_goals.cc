@@ -134,6 +134,8 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   out->top_cue = false;
   const int um = static_cast<int>(std::floor(uc + 0.5));
   const std::size_t km = static_cast<std::size_t>(um);
+  // The post rises above the camera (300 mm over at most 290): its colour crosses the horizon.
+  if (top_[km] < 0 || camera.below_horizon(uc, top_[km] - 0.5) >= 0) return false;
   if (top_ok_[km] && top_[km] >= 0) {
     const double us[2] = {uc, uc}, vs[2] = {vb, top_[km] - 0.5}, zs[2] = {0.0, params_.goal_height_mm};
     double d2, b2[2], rms;
@@ -148,6 +150,15 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   out->ground[1] = cxy[1] + d * bearing[1];
   out->distance = std::hypot(out->ground[0], out->ground[1]);
   if (out->distance > params_.max_range_mm) return false;
+  // A post is as tall in the image as the goal's height at its range (coloured tape, a wall, a
+  // blue robot's side are not): within post_height_ratio, or no taller where the image cuts its top.
+  const double q0[3] = {out->ground[0], out->ground[1], 0.0}, q1[3] = {out->ground[0], out->ground[1], params_.goal_height_mm};
+  double u0, v0, u1, v1;
+  if (camera.project(q0, &u0, &v0) && camera.project(q1, &u1, &v1)) {
+    const double want = std::hypot(u1 - u0, v1 - v0), seen = vb - (top_[km] - 0.5);
+    if (seen > params_.post_height_ratio * want + 1.0) return false;
+    if (top_ok_[km] && seen * params_.post_height_ratio + 1.0 < want) return false;
+  }
   out->image[0] = uc;
   out->image[1] = vb;
   out->left = left;

@@ -66,6 +66,7 @@ struct LandmarkParams {
                                      // runs right in front of the posts)
   double post_rise_px = 2.0;         // the outline rising this far from a post ends the search for it
   double post_rise_rel = 0.05;       // ... or this share of the post's image height (or the goal's), when larger
+  double post_height_ratio = 1.5;    // a post's image height against the goal's height at its range
   double cue_agreement = 0.1;        // a post's top cue is kept when its range agrees with the base's
   double max_range_mm = 8000.0;      // landmarks farther away are dropped
   int max_beacons = 4;
