@@ -121,9 +121,12 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   int vbase = -1;
   for (int u = std::min(p0, p1); u <= std::max(p0, p1); ++u) vbase = std::max(vbase, bottom_[static_cast<std::size_t>(u)]);
   // Beside the post, outwards, the carpet: not the image's edge, not something in front.
+  // A post at the image's edge may go on beyond it (the goal's nearest part is then out of view).
+  if (std::min(p0, p1) == 0 || std::max(p0, p1) == width_ - 1) return false;
   const int uo = p0 - step;
   if (uo < 0 || uo >= width_) return false;
-  if (!carpet_below(uo, vbase - 1)) return false;
+  // One row lower: beside a far post the carpet ends a pixel or so behind it (the floor beyond).
+  if (!carpet_below(uo, vbase)) return false;
   const double uc = 0.5 * (p0 + p1), vb = vbase + 0.5;
   // The base on the ground, and, where the post's top is in the image, the top at the goal's height.
   double gx, gy;

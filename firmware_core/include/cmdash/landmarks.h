@@ -62,7 +62,7 @@ struct LandmarkParams {
   double goal_region_share = 0.02;   // other regions of its colour join it from this share of its area
   int contact_search_px = 2;         // below a column's lowest goal pixel, the carpet within this many
                                      // pixels (unnamed mixed pixels between)
-  int line_px = 3;                   // ... and a field line's white up to this many pixels (the goal line
+  int line_px = 5;                   // ... and a field line's white up to this many pixels (the goal line
                                      // runs right in front of the posts)
   double post_rise_px = 2.0;         // the outline rising this far from a post ends the search for it
   double post_rise_rel = 0.05;       // ... or this share of the post's image height (or the goal's), when larger
