@@ -44,7 +44,7 @@ def test_summary_and_valid_set(synth_set):
         assert mask.shape == (s.height, s.width) and int(mask.max()) < len(s.classes)
         f = s.frames[i]
         assert f.camera_pose is not None and f.robot_pose is not None
-        assert set(f.truth) == {"lines", "corners", "center_circle", "robots", "ball"}
+        assert set(f.truth) == {"lines", "corners", "center_circle", "robots", "ball", "goals", "beacons"}
     # The sampler puts each kind of subject into a set of this size.
     c = summary["counts"]
     assert c["lines"] > 0 and c["corners"] > 0 and c["circle_within_1500"] > 0
