@@ -108,6 +108,7 @@ void bind_landmarks(nb::module_& m) {
       .def_rw("beacon_base_mm", &P::beacon_base_mm)
       .def_rw("beacon_radius_mm", &P::beacon_radius_mm)
       .def_rw("goal_height_mm", &P::goal_height_mm)
+      .def_rw("post_spacing_mm", &P::post_spacing_mm)
       .def_rw("min_band_area", &P::min_band_area)
       .def_rw("max_band_regions", &P::max_band_regions)
       .def_rw("band_gap_px", &P::band_gap_px)

@@ -67,8 +67,15 @@ void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int
   PostPercept a, b;
   const bool fa = find_post(g, true, camera, &a);
   const bool fb = find_post(g, false, camera, &b);
-  if (fa) g.posts[g.num_posts++] = a;
-  if (fb && !(fa && std::fabs(a.image[0] - b.image[0]) <= 2.0)) g.posts[g.num_posts++] = b;
+  // A goal's posts stand post_spacing_mm apart: two found much nearer are one post seen twice
+  // (keep the nearer, the lower in the image).
+  const bool same = fa && fb && std::hypot(a.ground[0] - b.ground[0], a.ground[1] - b.ground[1]) < 0.5 * params_.post_spacing_mm;
+  if (same) {
+    g.posts[g.num_posts++] = a.distance <= b.distance ? a : b;
+  } else {
+    if (fa) g.posts[g.num_posts++] = a;
+    if (fb) g.posts[g.num_posts++] = b;
+  }
   if (num_goals_ >= static_cast<int>(goals_.size())) {
     ++dropped_;
     return;

@@ -49,6 +49,7 @@ struct LandmarkParams {
   double beacon_base_mm = 200.0;     // top of the white base
   double beacon_radius_mm = 50.0;
   double goal_height_mm = 300.0;
+  double post_spacing_mm = 820.0;    // between a goal's two post points
   // Beacons.
   int min_band_area = 3;             // px: smaller regions are no band
   int max_band_regions = 12;         // the largest regions of each colour considered
@@ -64,8 +65,8 @@ struct LandmarkParams {
                                      // pixels (unnamed mixed pixels between)
   int line_px = 5;                   // ... and a field line's white up to this many pixels (the goal line
                                      // runs right in front of the posts)
-  double post_rise_px = 2.0;         // the outline rising this far from a post ends the search for it
-  double post_rise_rel = 0.05;       // ... or this share of the post's image height (or the goal's), when larger
+  double post_rise_px = 1.0;         // the outline rising this far from a post ends the search for it
+  double post_rise_rel = 0.0;        // ... or this share of the post's image height (or the goal's), when larger
   double post_height_ratio = 1.5;    // a post's image height against the goal's height at its range
   double cue_agreement = 0.1;        // a post's top cue is kept when its range agrees with the base's
   double max_range_mm = 8000.0;      // landmarks farther away are dropped
