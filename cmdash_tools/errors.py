@@ -12,3 +12,7 @@ class DataError(Exception):
         self.path = None if path is None else str(path)
         self.problem = problem
         super().__init__(f"{self.path}: {problem}" if self.path else problem)
+
+    def __reduce__(self):
+        # A worker process or a Dask worker sends a failing frame's error back: keep its path and problem.
+        return (DataError, (self.path, self.problem))

@@ -150,3 +150,112 @@ def errors(summary: dict, robot: dict) -> dict:
     out.update({f"scale.{a}": abs(summary["scale"][a] / robot["scale"][a] - 1) for a in ("x", "y", "theta")})
     out["strafe_turn"] = abs(summary["strafe_turn"] / robot["strafe_turn"] - 1)
     return out
+
+
+# --- issue 14: another simulator's warm-ups under a strong strafe turn -------------------------------------
+#
+# Written from the issue's description only (not from cmdash_tools.synth.warmup): linear 0.3 s velocity ramps
+# at the start and the end of every command; a 30 Hz overhead track with 5 mm / 0.01 rad Gaussian noise; a
+# 3 mm sideways gait sway in the body frame; every run's speeds scaled by one factor drawn in 1 +- 1 %; a
+# strafe turn of 0.2-0.6 rad/s (either sign) at the walk's full sideways command. Sideways translations are
+# the short strafes a user records (400-600 mm at 100-140 mm/s), which turn such a robot by up to ~1.2 rad.
+# The turn follows the sideways command through the same ramp: true turn = scale_theta * ma + k * my(t).
+
+
+def draw_strafe_robot(seed: int) -> dict:
+    rng = np.random.default_rng([seed, 1414])
+    sgn = lambda: float(rng.choice([-1.0, 1.0]))  # noqa: E731
+    wr_f, wr_b = float(rng.uniform(280, 400)), float(rng.uniform(200, 300))
+    wr_s, wr_t = float(rng.uniform(180, 260)), float(rng.uniform(1.8, 3.2))
+    walk_range = {"forward": wr_f, "backward": wr_b, "left": wr_s, "right": wr_s,
+                  "turn_left": wr_t, "turn_right": wr_t}
+    scale = {a: 1 + sgn() * float(rng.uniform(0.02, 0.14)) for a in ("x", "y", "theta")}
+    ax = {"forward": "x", "backward": "x", "left": "y", "right": "y", "turn_left": "theta", "turn_right": "theta"}
+    limit = {d: float(rng.uniform(0.85, 1.15)) * scale[ax[d]] * walk_range[d] for d in DIRS}
+    max_speed = {d: min(scale[ax[d]] * walk_range[d], limit[d]) for d in DIRS}
+    full_strafe_turn = sgn() * float(rng.uniform(0.2, 0.6))          # rad/s at the full sideways command
+    return {"seed": seed, "walk_range": walk_range, "scale": scale, "limit": limit, "max_speed": max_speed,
+            "strafe_turn": full_strafe_turn / wr_s, "full_strafe_turn": full_strafe_turn,
+            "ramp_s": 0.3, "hz": 30.0, "sigma_mm": 5.0, "sigma_rad": 0.01, "sway_mm": 3.0,
+            "sway_hz": float(rng.uniform(1.6, 2.4)), "jitter": 0.01}
+
+
+def _ramp(t: float, duration: float, ramp: float) -> float:
+    """0..1: how far the legs have reached the command (linear ramps up from 0 and down from `duration`)."""
+    if t < 0.0:
+        return 0.0
+    if t < duration:
+        return min(t / ramp, 1.0)
+    return max(0.0, 1.0 - (t - duration) / ramp)
+
+
+def simulate_strafe(robot: dict, command, duration: float, start, rng, before=0.8, after=1.2) -> list:
+    """Truth samples [t, x, y, theta] (field frame) of one run; t = 0 when the command starts."""
+    wr, sc, lim = robot["walk_range"], robot["scale"], robot["limit"]
+    m = np.array([float(np.clip(command[0], -wr["backward"], wr["forward"])),
+                  float(np.clip(command[1], -wr["right"], wr["left"])),
+                  float(np.clip(command[2], -wr["turn_right"], wr["turn_left"]))])
+    jit = 1.0 + float(rng.uniform(-robot["jitter"], robot["jitter"]))
+    body = np.array([np.clip(sc["x"] * m[0], -lim["backward"], lim["forward"]),
+                     np.clip(sc["y"] * m[1], -lim["right"], lim["left"]),
+                     np.clip(sc["theta"] * m[2], -lim["turn_right"], lim["turn_left"])]) * jit
+    # The turn is due to the legs' sideways command, so it saturates where the command does (the walk's range).
+    extra_turn = robot["strafe_turn"] * m[1] * jit
+    h = 1.0 / 600.0
+    x, y, th = map(float, start)
+    out = []
+    t = -before
+    next_sample = -before
+    phase = float(rng.uniform(0, 2 * np.pi))
+    while t <= duration + after + 1e-9:
+        if t >= next_sample - 1e-12:
+            f = _ramp(t, duration, robot["ramp_s"])
+            sway = robot["sway_mm"] * min(1.0, 4.0 * f) * math.sin(phase)
+            c, s = math.cos(th), math.sin(th)
+            out.append([round(t, 4),
+                        x - s * sway + robot["sigma_mm"] * float(rng.standard_normal()),
+                        y + c * sway + robot["sigma_mm"] * float(rng.standard_normal()),
+                        float((th + robot["sigma_rad"] * rng.standard_normal() + np.pi) % (2 * np.pi) - np.pi)])
+            next_sample += 1.0 / robot["hz"]
+        # Midpoint integration of the body twist over one small step.
+        f = _ramp(t + 0.5 * h, duration, robot["ramp_s"])
+        vx, vy = body[0] * f, body[1] * f
+        w = body[2] * f + extra_turn * f
+        mid = th + 0.5 * w * h
+        c, s = math.cos(mid), math.sin(mid)
+        x += (c * vx - s * vy) * h
+        y += (s * vx + c * vy) * h
+        th += w * h
+        phase += 2 * np.pi * robot["sway_hz"] * h * (f > 0)
+        t += h
+    return out
+
+
+def make_strafe_warmup(seed: int) -> tuple[dict, dict]:
+    """(cmdash-warmup/1 document, truth) of one strongly coupled robot from the other simulator."""
+    robot = draw_strafe_robot(seed)
+    rng = np.random.default_rng([seed, 1415])
+    wr = robot["walk_range"]
+    maxcmd = {"forward": (wr["forward"], 0, 0), "backward": (-wr["backward"], 0, 0), "left": (0, wr["left"], 0),
+              "right": (0, -wr["right"], 0), "turn_left": (0, 0, wr["turn_left"]),
+              "turn_right": (0, 0, -wr["turn_right"])}
+    plan = [{"kind": "max_speed", "command": list(map(float, maxcmd[d])), "duration": 5.0} for d in DIRS]
+    for sign in (1, -1):
+        v = sign * 0.5 * (wr["forward"] if sign > 0 else wr["backward"])
+        dur = 1000.0 / abs(v)
+        plan.append({"kind": "translate", "command": [v, 0.0, 0.0], "duration": dur, "target": [v * dur, 0.0, 0.0]})
+    for sign in (1, -1, 1, -1):
+        v = sign * float(rng.uniform(100, 140))
+        dur = float(rng.uniform(400, 600)) / abs(v)
+        plan.append({"kind": "translate", "command": [0.0, v, 0.0], "duration": dur, "target": [0.0, v * dur, 0.0]})
+    for sign in (1, -1):
+        w = sign * 0.4 * wr["turn_left"]
+        dur = 4 * np.pi / abs(w)
+        plan.append({"kind": "rotate", "command": [0.0, 0.0, w], "duration": dur, "target": [0.0, 0.0, w * dur]})
+    runs = []
+    for p in plan:
+        start = (float(rng.uniform(-1500, 1500)), float(rng.uniform(-1000, 1000)), float(rng.uniform(-np.pi, np.pi)))
+        p = dict(p)
+        p["truth"] = simulate_strafe(robot, p["command"], p["duration"], start, rng)
+        runs.append(p)
+    return {"format": "cmdash-warmup/1", "walk": f"other-sim-{seed}", "runs": runs}, robot

@@ -100,14 +100,27 @@ def _inside(name: str | None) -> str | None:
     return name
 
 
+def _correct_init(tables: str, set_path: str):
+    """A worker's state for `correct` (cmdash_tools.parallel): the set's index and the loaded correction."""
+    return load_imageset(set_path), load_correction(load_bundle(tables))
+
+
+def _correct_work(state, i: int) -> np.ndarray:
+    s, corr = state
+    return correct_frame(corr, s.read_image(i))
+
+
 def correct_set(tables: str | Path, set_path: str | Path, out: str | Path, force: bool = False,
-                progress=None) -> dict:
+                progress=None, workers: int | None = 1, dask: str | None = None) -> dict:
     """`cmdash correct`: every frame of `set_path` through the core's correction, into the set `out`.
 
     The output set keeps the input's kind, camera, classes, frame ids, file names, masks and
     per-frame entries; only the pixels change. Nothing is written when any input is bad.
     `progress(iterable, label)`, if given, is a context manager yielding the iterable (a progress bar).
+    `workers` / `dask`: how the frames are spread (cmdash_tools.parallel); the output does not depend on it.
     """
+    from ..parallel import map_frames
+
     out = check_output(out, force)
     bundle = load_bundle(tables)
     corr = load_correction(bundle)
@@ -118,14 +131,12 @@ def correct_set(tables: str | Path, set_path: str | Path, out: str | Path, force
                                      f"{corr.width}x{corr.height}")
     keep = {k: v for k, v in s.meta.items() if k not in ("format", "kind", "camera", "classes")}
     keep["corrected"] = {"tables": str(tables), "source": str(s.root), "source_hash": dataset_hash(s.root)}
-    buf = np.empty((s.height, s.width, 3), np.uint8)
-    items = range(len(s))
-    bar = progress(items, "correcting") if progress else contextlib.nullcontext(items)
+    results = map_frames(len(s), _correct_init, (str(tables), str(set_path)), _correct_work, workers, dask)
+    bar = progress(results, "correcting") if progress else contextlib.nullcontext(results)
     with ImageSetWriter(out, kind=s.kind, camera=s.camera_dict, classes=s.classes, force=force,
-                        extra_meta=keep) as w, bar as it:
-        for i in it:
+                        extra_meta=keep) as w, results, bar as it:
+        for i, buf in it:
             f = s.frames[i]
-            corr.apply(s.read_image(i), buf)
             mask = s.read_mask(i) if f.mask is not None else None
             w.add(f.id, buf, mask=mask, image_file=_inside(f.image), mask_file=_inside(f.mask), surface=f.surface,
                   camera_pose=f.camera_pose, robot_pose=f.robot_pose, truth=f.truth, extra=dict(f.extra))

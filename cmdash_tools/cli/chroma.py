@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from .common import emit, force_option, json_option, log, progress, run_command
+from .common import workers_option
 from .groups import calibrate, main, synth
 
 
@@ -74,13 +75,14 @@ def calibrate_color_cmd(uniform_set, out, tables, holdout, truth, max_clipped, f
 @click.option("--tables", required=True, type=click.Path(), help="Bundle with the radius and correction tables.")
 @click.argument("set_path", metavar="SET", type=click.Path())
 @click.option("-o", "--out", "out", required=True, type=click.Path(), help="Output image set.")
+@workers_option
 @force_option
 @json_option
 @run_command
-def correct_cmd(tables, set_path, out, force, as_json):
+def correct_cmd(tables, set_path, out, workers, dask, force, as_json):
     """Apply the colour correction with the onboard core; OUT is an image set of the corrected frames,
     same ids and file names."""
     from ..chroma.onboard import correct_set
 
-    s = correct_set(tables, set_path, out, force=force, progress=progress)
+    s = correct_set(tables, set_path, out, force=force, progress=progress, workers=workers, dask=dask)
     emit(s, as_json, f"corrected {s['frames']} frames of {s['source']} into {s['set']}")

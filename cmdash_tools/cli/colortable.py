@@ -9,6 +9,7 @@ import click
 
 from ..errors import DataError
 from .common import emit, force_option, json_option, log, progress, run_command
+from .common import workers_option
 from .groups import main, tables, train
 
 
@@ -155,15 +156,17 @@ def _write_boxes(res, classes, canonical, path: Path) -> None:
 @click.option("--min-area", type=click.IntRange(min=0), default=None,
               help="Minimum region area for every class (default: the table's).")
 @click.option("--no-merge", is_flag=True, help="Disable density merging of regions.")
+@workers_option
 @force_option
 @json_option
 @run_command
-def segment_cmd(tables_path, imageset, out, no_correction, min_area, no_merge, force, as_json):
+def segment_cmd(tables_path, imageset, out, no_correction, min_area, no_merge, workers, dask, force, as_json):
     """Run the onboard colour segmentation over a set: class masks and regions.json."""
     from ..colortable.segment import segment_set
 
     s = segment_set(tables_path, imageset, out, force=force, use_correction=not no_correction, min_area=min_area,
-                    use_merge=not no_merge, progress=lambda it: progress(it, "segmenting"))
+                    use_merge=not no_merge, progress=lambda it: progress(it, "segmenting"), workers=workers,
+                    dask=dask)
     emit(s, as_json, [f"segmented {s['frames']} frame(s){' (corrected)' if s['corrected'] else ''} -> {out}: "
                       f"{s['regions']} regions, {s['overflow_frames']} frame(s) with overflow; "
                       f"onboard memory {s['memory_bytes']['total']} B"])

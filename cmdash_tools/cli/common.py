@@ -59,3 +59,23 @@ def log(msg: str) -> None:
 def progress(iterable, label: str, length: int | None = None):
     """A progress bar on stderr for work that takes more than a moment."""
     return click.progressbar(iterable, label=label, length=length, file=sys.stderr)
+
+
+
+def workers_option(fn):
+    """`--workers N` and `--dask ADDRESS` for a command that works frame by frame (cmdash_tools.parallel).
+
+    The command receives `workers` (an int, or None: every core) and `dask` (an address, or None); hand both
+    to the library function, which hands them to cmdash_tools.parallel.map_frames.
+    """
+    def check(ctx, param, value):
+        if value is not None and ctx.params.get("workers") is not None:
+            raise click.UsageError("give --workers or --dask, not both")
+        return value
+
+    fn = click.option("--dask", "dask", metavar="ADDRESS", default=None, callback=check,
+                      help="Spread the frames over a running Dask scheduler's workers (tcp://host:8786); needs "
+                           "pip install 'cmdash-tools[dask]' and workers that can read the data (docs/parallel.md).")(fn)
+    fn = click.option("--workers", "workers", type=click.IntRange(min=1), default=None, is_eager=True,
+                      help="Worker processes on this machine (default: every core); the outputs do not depend on it.")(fn)
+    return fn

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from .common import emit, force_option, json_option, log, progress, run_command
+from .common import workers_option
 from .groups import eval_, main
 
 
@@ -28,10 +29,11 @@ def _check_source(tables, masks, detections=None):
 @click.argument("set_path", metavar="SET", type=click.Path())
 @click.option("-o", "--out", "out", required=True, type=click.Path(), help="Output detections file (JSON).")
 @_source_options
+@workers_option
 @force_option
 @json_option
 @run_command
-def detect_cmd(set_path, out, tables, masks, force, as_json):
+def detect_cmd(set_path, out, tables, masks, workers, dask, force, as_json):
     """Run the onboard detectors (lines, corners, centre circle, robots, ball) on every frame of SET.
 
     Writes cmdash-detections/1: image coordinates (px) and robot-frame ground points (mm) per item.
@@ -43,7 +45,7 @@ def detect_cmd(set_path, out, tables, masks, force, as_json):
 
     check_output(out, force)
     log(f"detecting in {set_path} ...")
-    doc, summary = detect_set(set_path, tables=tables, masks=masks,
+    doc, summary = detect_set(set_path, tables=tables, masks=masks, workers=workers, dask=dask,
                               progress=lambda it: progress(it, "frames", length=len(it)))
     write_detections(out, doc)
     summary["out"] = str(out)
@@ -77,10 +79,11 @@ def _line(label, v, fmt="{:.3f}"):
               help="Frames drawn with detections over truth.")
 @click.option("--detections", type=click.Path(), default=None,
               help="Score this cmdash-detections/1 file (any detector's) instead of running the core.")
+@workers_option
 @force_option
 @json_option
 @run_command
-def eval_vision_cmd(set_path, out, tables, masks, baselines, samples, detections, force, as_json):
+def eval_vision_cmd(set_path, out, tables, masks, baselines, samples, detections, workers, dask, force, as_json):
     """Detect on every frame of SET and score against its truth (rules in docs/vision.md).
 
     Prints the figures beside the targets (and the baseline's, with their ratio); writes REPORT_DIR with
@@ -95,7 +98,7 @@ def eval_vision_cmd(set_path, out, tables, masks, baselines, samples, detections
     check_output(out, force)
     log(f"evaluating vision on {set_path} ...")
     f = evaluate_vision(set_path, out, tables=tables, masks=masks, baselines=tuple(dict.fromkeys(baselines)),
-                        samples=samples, force=force, detections=detections,
+                        samples=samples, force=force, detections=detections, workers=workers, dask=dask,
                         progress=lambda it: progress(it, "frames", length=len(it)))
     lines = [f"{f['frames']} frames ({f['source']}); report {f['report']}"]
     comp = f.get("comparison_lsd", {})

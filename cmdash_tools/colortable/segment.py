@@ -36,31 +36,48 @@ def segmenter_for(bundle_path, width: int, height: int, use_correction: bool = T
     return seg, info, corr is not None
 
 
+def _segment_init(bundle_path, set_path, use_correction, min_area, use_merge):
+    """A worker's state for `segment` (cmdash_tools.parallel): the set's index, its own Segmenter."""
+    imageset = load_imageset(set_path)
+    seg, info, _ = segmenter_for(bundle_path, imageset.width, imageset.height, use_correction, min_area,
+                                 use_merge, frames_source=imageset.json_path)
+    return imageset, seg, info
+
+
+def _segment_work(state, i: int) -> tuple:
+    imageset, seg, info = state
+    seg.process(imageset.read_image(i))
+    return (np.array(seg.class_map(), np.uint8), regions_of(seg, info.classes), bool(seg.overflow),
+            int(seg.num_runs), int(seg.runs_dropped), int(seg.regions_dropped))
+
+
 def segment_set(bundle_path, set_path, out, force: bool = False, use_correction: bool = True,
-                min_area: int | None = None, use_merge: bool = True, progress=None) -> dict:
+                min_area: int | None = None, use_merge: bool = True, progress=None, workers: int | None = 1,
+                dask: str | None = None) -> dict:
     """Segment every frame of a set; write masks and regions.json into `out`; return a summary.
 
     `progress(iterable)` may return a context manager yielding the iterable (click's progress bar).
+    `workers` / `dask`: how the frames are spread (cmdash_tools.parallel); the output does not depend on it.
     """
+    from ..parallel import map_frames
+
     imageset = load_imageset(set_path)
     imageset.require_frames()
     seg, info, corrected = segmenter_for(bundle_path, imageset.width, imageset.height, use_correction, min_area,
                                          use_merge, frames_source=imageset.json_path)
     frames_out, total_regions, overflow_frames = [], 0, 0
-    iterator = range(len(imageset))
-    bar = progress(iterator) if progress else contextlib.nullcontext(iterator)
-    with atomic_dir(out, force) as tmp, bar as frames_iter:
-        for i in frames_iter:
+    results = map_frames(len(imageset), _segment_init, (str(bundle_path), str(set_path), use_correction, min_area,
+                                                        use_merge), _segment_work, workers, dask)
+    bar = progress(results) if progress else contextlib.nullcontext(results)
+    with atomic_dir(out, force) as tmp, results, bar as frames_iter:
+        for i, (class_map, regs, overflow, num_runs, runs_dropped, regions_dropped) in frames_iter:
             fr = imageset.frames[i]
-            frame = imageset.read_image(i)
-            seg.process(frame)
-            write_png(Path(tmp) / "masks" / f"{fr.id}.png", seg.class_map())
-            regs = regions_of(seg, info.classes)
+            write_png(Path(tmp) / "masks" / f"{fr.id}.png", class_map)
             total_regions += len(regs)
-            overflow_frames += int(seg.overflow)
+            overflow_frames += int(overflow)
             frames_out.append({"id": fr.id, "mask": f"masks/{fr.id}.png", "regions": regs,
-                               "overflow": bool(seg.overflow), "runs": int(seg.num_runs),
-                               "runs_dropped": int(seg.runs_dropped), "regions_dropped": int(seg.regions_dropped)})
+                               "overflow": overflow, "runs": num_runs,
+                               "runs_dropped": runs_dropped, "regions_dropped": regions_dropped})
         write_json(Path(tmp) / "regions.json", {
             "format": REGIONS_FORMAT, "set": str(imageset.root), "tables": str(bundle_path),
             "corrected": corrected, "classes": info.classes, "canonical": info.canonical, "frames": frames_out})

@@ -126,27 +126,44 @@ def _check_posed(imageset: ImageSet) -> None:
                                             f"pose for the horizon and the robot frame)")
 
 
+def _detect_init(set_path, tables, masks, line_params):
+    """A worker's state for `detect` (cmdash_tools.parallel): the set's index, its own FrameSource."""
+    imageset = load_imageset(set_path)
+    return imageset, FrameSource(imageset, tables=tables, masks=masks), line_params
+
+
+def _detect_work(state, i: int) -> tuple[dict, float]:
+    """Frame i's detections and the seconds the detectors took (class map and decoding not counted)."""
+    imageset, src, line_params = state
+    cm = src.classmap(i)
+    cam = imageset.camera(i)
+    yuv = src.frame(i)
+    t0 = time.perf_counter()
+    det = detect_frame(cm, cam, src.classes, line_params, frame=yuv)
+    return det, time.perf_counter() - t0
+
+
 def detect_set(set_path: str | Path, tables: str | Path | None = None, masks: bool = False,
-               line_params: dict | None = None, progress=None) -> tuple[dict, dict]:
+               line_params: dict | None = None, progress=None, workers: int | None = 1,
+               dask: str | None = None) -> tuple[dict, dict]:
     """Run the detectors over a set. Returns (the cmdash-detections/1 document, a summary).
 
     `progress(iterable)` may return a context manager yielding the iterable (click's progress bar).
+    `workers` / `dask`: how the frames are spread (cmdash_tools.parallel); the document does not depend on it.
     """
+    from ..parallel import map_frames
+
     imageset = load_imageset(set_path)
     _check_posed(imageset)
     src = FrameSource(imageset, tables=tables, masks=masks)
     frames, seconds = [], 0.0
     counts = {"lines": 0, "corners": 0, "center_circle": 0, "robots": 0, "ball": 0}
-    it = range(len(imageset))
-    bar = progress(it) if progress else contextlib.nullcontext(it)
-    with bar as frames_iter:
-        for i in frames_iter:
-            cm = src.classmap(i)
-            cam = imageset.camera(i)
-            yuv = src.frame(i)
-            t0 = time.perf_counter()
-            det = detect_frame(cm, cam, src.classes, line_params, frame=yuv)
-            seconds += time.perf_counter() - t0
+    results = map_frames(len(imageset), _detect_init, (str(set_path), None if tables is None else str(tables),
+                                                       masks, line_params), _detect_work, workers, dask)
+    bar = progress(results) if progress else contextlib.nullcontext(results)
+    with results, bar as frames_iter:
+        for i, (det, dt) in frames_iter:
+            seconds += dt
             frames.append({"id": imageset.frames[i].id, "detections": det})
             counts["lines"] += len(det["lines"])
             counts["corners"] += len(det["corners"])

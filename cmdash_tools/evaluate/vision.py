@@ -397,9 +397,52 @@ def _strip(d: dict) -> dict:
     return {k: v for k, v in d.items() if k != "per_frame"}
 
 
+def _eval_init(set_path, tables, masks, line_params, baselines, draw_ids):
+    """A worker's state for `eval vision` (cmdash_tools.parallel): the set's index, its own FrameSource."""
+    from ..detect.frame import FrameSource
+    from ..io.imageset import load_imageset
+
+    imageset = load_imageset(set_path)
+    return imageset, FrameSource(imageset, tables=tables, masks=masks), line_params, baselines, draw_ids
+
+
+def _eval_work(state, i: int) -> tuple:
+    """Frame i: (detections, line stage s, LSD baseline's detections or None, its s, the contours baseline's
+    robots or None, the overlay drawing or None)."""
+    import time
+
+    from ..detect.frame import detect_lines, detect_robots, robot_boxes
+
+    imageset, src, line_params, baselines, draw_ids = state
+    truth = imageset.frames[i].truth or {}
+    cm = src.classmap(i)
+    cam = imageset.camera(i)
+    rb = detect_robots(cm, cam, src.classes)
+    boxes = robot_boxes(rb)
+    yuv = src.frame(i)
+    t0 = time.perf_counter()
+    det = detect_lines(cm, cam, src.classes, params=line_params, occluders=boxes, frame=yuv)
+    dt = time.perf_counter() - t0
+    det.update(rb)
+    base = robot_base = None
+    dt_base = 0.0
+    if "lsd" in baselines:
+        from ..detect.baseline_lsd import detect_lines_lsd
+
+        t0 = time.perf_counter()
+        base = detect_lines_lsd(yuv, cm, cam, src.classes, params=line_params, occluders=boxes)
+        dt_base = time.perf_counter() - t0
+    if "contours" in baselines:
+        from ..detect.baseline_contours import detect_robots_contours
+
+        robot_base = detect_robots_contours(cm, cam, src.classes)
+    drawing = overlay(yuv, truth, det, base) if i in draw_ids else None
+    return det, dt, base, dt_base, robot_base, drawing
+
+
 def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselines: tuple = (), samples: int = 6,
                     force: bool = False, line_params: dict | None = None, progress=None,
-                    detections=None) -> dict:
+                    detections=None, workers: int | None = 1, dask: str | None = None) -> dict:
     """Detect on every frame of a labelled field set and score against its truth.
 
     Writes REPORT_DIR atomically: index.html (figures, targets, overlays), report.json (the figures),
@@ -407,6 +450,8 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
     `baselines`: any of "lsd" (lines and corners by OpenCV's LSD + the same pairing) and "contours"
     (robots by OpenCV contours), scored by the same rules and timed in the same run.
     `detections`: a cmdash-detections/1 file (any detector's) to score instead of running the core.
+    `workers` / `dask`: how the frames are spread (cmdash_tools.parallel); the figures and files do not depend
+    on it, but for the timings under "speed".
     """
     import contextlib
     import time
@@ -441,44 +486,39 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
     t_ours = t_base = 0.0
     draw_ids = set(_pick_samples(imageset, samples))
     drawings = []
-    it = range(len(imageset))
-    bar = progress(it) if progress else contextlib.nullcontext(it)
-    with bar as frames_iter:
-        for i in frames_iter:
-            fr = imageset.frames[i]
-            truth = fr.truth or {}
-            if given is not None:
+    if given is not None:
+        it = range(len(imageset))
+        bar = progress(it) if progress else contextlib.nullcontext(it)
+        with bar as frames_iter:
+            for i in frames_iter:
+                fr = imageset.frames[i]
+                truth = fr.truth or {}
                 det = given[fr.id]
                 pairs.append((truth, det))
                 doc_frames.append({"id": fr.id, "detections": det})
                 if i in draw_ids:
                     drawings.append((fr.id, overlay(imageset.read_image(i), truth, det, None)))
-                continue
-            cm = src.classmap(i)
-            cam = imageset.camera(i)
-            rb = detect_robots(cm, cam, src.classes)
-            boxes = robot_boxes(rb)
-            yuv = src.frame(i)
-            t0 = time.perf_counter()
-            det = detect_lines(cm, cam, src.classes, params=line_params, occluders=boxes, frame=yuv)
-            t_ours += time.perf_counter() - t0
-            det.update(rb)
-            pairs.append((truth, det))
-            doc_frames.append({"id": fr.id, "detections": det})
-            base = None
-            if "lsd" in baselines:
-                from ..detect.baseline_lsd import detect_lines_lsd
+    else:
+        from ..parallel import map_frames
 
-                t0 = time.perf_counter()
-                base = detect_lines_lsd(yuv, cm, cam, src.classes, params=line_params, occluders=boxes)
-                t_base += time.perf_counter() - t0
-                base_pairs.append((truth, base))
-            if "contours" in baselines:
-                from ..detect.baseline_contours import detect_robots_contours
-
-                robot_base_pairs.append((truth, detect_robots_contours(cm, cam, src.classes)))
-            if i in draw_ids:
-                drawings.append((fr.id, overlay(yuv, truth, det, base)))
+        results = map_frames(len(imageset), _eval_init, (str(set_path), None if tables is None else str(tables), masks,
+                                                         line_params, tuple(baselines), frozenset(draw_ids)),
+                             _eval_work, workers, dask)
+        bar = progress(results) if progress else contextlib.nullcontext(results)
+        with results, bar as frames_iter:
+            for i, (det, dt, base, dt_base, robot_base, drawing) in frames_iter:
+                fr = imageset.frames[i]
+                truth = fr.truth or {}
+                t_ours += dt
+                pairs.append((truth, det))
+                doc_frames.append({"id": fr.id, "detections": det})
+                if base is not None:
+                    t_base += dt_base
+                    base_pairs.append((truth, base))
+                if robot_base is not None:
+                    robot_base_pairs.append((truth, robot_base))
+                if drawing is not None:
+                    drawings.append((fr.id, drawing))
 
     n = max(len(pairs), 1)
     figures = {"set": str(imageset.root), "frames": len(pairs),

@@ -23,14 +23,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import DataError
 from ..io.warmup import DIRECTIONS, Run, Warmup
-from .trajectory import Track, body_progress, local_slope, make_track, max_excursion, relative_twist, rest_pose
+from .trajectory import Track, body_progress, find_jump, local_slope, make_track, max_excursion, path_travel, \
+    relative_twist, rest_pose
 
 WINDOW_S = 0.5            # local-speed window; about one stride of an ERS-7 walk
 MIN_STEADY_S = 1.0        # a max-speed run needs this much steady motion
 MIN_STEADY_SAMPLES = 10
 STILL_MM = 25.0           # "never moved": stayed this close to the start ...
 STILL_RAD = 0.08          # ... and turned less than this
+MIN_DENSE_SAMPLES = 20    # a max-speed run's track needs this many samples (an overhead camera gives ~30 per s)
+Z95 = 1.959964            # two-sided 95 % of a normal distribution
+# A parameter whose 95 % interval is wider than this (relative; strafe_turn: of its own size, or of the
+# turn it would cause at full strafe) is not determined by the runs: the fit warns.
+LOOSE_REL = {"max_speed": 0.03, "scale": 0.03, "strafe_turn": 0.5}
 AXIS_OF = {"forward": "x", "backward": "x", "left": "y", "right": "y", "turn_left": "theta", "turn_right": "theta"}
 SIGN_OF = {"forward": 1, "backward": -1, "left": 1, "right": -1, "turn_left": 1, "turn_right": -1}
 
@@ -47,6 +54,13 @@ class Estimate:
     @property
     def ok(self) -> bool:
         return self.value is not None
+
+    @property
+    def interval(self) -> list | None:
+        """The 95 % interval [low, high] (normal, from the standard error), or None when unknown."""
+        if self.value is None or self.sigma is None or not np.isfinite(self.sigma):
+            return None
+        return [float(self.value - Z95 * self.sigma), float(self.value + Z95 * self.sigma)]
 
 
 @dataclass
@@ -91,6 +105,7 @@ class OdometryFit:
     missing: dict               # "max_speed.forward" -> why
     excluded: list              # {"run": i, "reason": ...}
     warnings: list
+    run_to_run: float | None = None   # relative speed variation between runs beyond their own noise
 
     def summary(self) -> dict:
         """The `fit odometry --json` figures (docs/odometry.md): values, uncertainties, what is missing."""
@@ -100,9 +115,15 @@ class OdometryFit:
         def sig(d):
             return {k: e.sigma for k, e in d.items()}
 
+        def ci(d):
+            return {k: e.interval for k, e in d.items()}
+
         return {"max_speed": vals(self.max_speed), "scale": vals(self.scale), "strafe_turn": self.strafe_turn.value,
                 "uncertainty": {"max_speed": sig(self.max_speed), "scale": sig(self.scale),
                                 "strafe_turn": self.strafe_turn.sigma},
+                "interval": {"max_speed": ci(self.max_speed), "scale": ci(self.scale),
+                             "strafe_turn": self.strafe_turn.interval, "level": 0.95},
+                "run_to_run": self.run_to_run,
                 "accel": vals(self.accel), "missing": dict(self.missing), "excluded_runs": list(self.excluded),
                 "warnings": list(self.warnings)}
 
@@ -213,13 +234,14 @@ def progress(run: Run, track: Track) -> np.ndarray:
     return sign * (bx if AXIS_OF[d] == "x" else by)
 
 
-def analyse_max_speed(run: Run, command_starts_at_zero: bool = False) -> MaxSpeedRun:
+def analyse_max_speed(run: Run, command_starts_at_zero: bool = False, track: Track | None = None) -> MaxSpeedRun:
     """Steady speed (positive, mm/s or rad/s) of one max-speed run, with its ramp and uncertainty.
 
     `command_starts_at_zero`: the warm-up says (time_origin "command start") that t = 0 is when the
-    command began and t = duration when it stopped, which pins the ramps' onsets.
+    command began and t = duration when it stopped, which pins the ramps' onsets. `track`: the run's
+    make_track, when already made.
     """
-    track = make_track(run.truth)
+    track = make_track(run.truth) if track is None else track
     t = track.t
     s = progress(run, track)
     v = local_slope(t, s, WINDOW_S)
@@ -342,25 +364,43 @@ def _combine(values, sigmas, runs) -> Estimate:
 
 # --- translate / rotate runs ---------------------------------------------------------------------------
 
-def analyse_travel(run: Run) -> TravelRun:
-    """True travel (dx, dy mm; dtheta rad) of a translate/rotate run, in its start frame, rest to rest."""
-    track = make_track(run.truth)
+def dense_track(run: Run, track: Track) -> bool:
+    """Whether a track follows the robot closely enough to count its turns and integrate its path: ten
+    samples or more, no gap in which the robot could turn half a turn unseen (at 1.5 x the commanded
+    turn rate plus 0.5 rad/s, which covers a strafe's own turn)."""
+    return len(track) >= 10 and track.max_gap * turn_rate_bound(run) < np.pi
+
+
+def turn_rate_bound(run: Run) -> float:
+    """The fastest the robot may turn during a run (rad/s): 1.5 x the commanded rate plus 0.5 rad/s."""
+    return abs(float(run.command[2])) * 1.5 + 0.5
+
+
+def analyse_travel(run: Run, track: Track | None = None) -> TravelRun:
+    """True travel (dx, dy mm; dtheta rad) of a translate/rotate run, rest to rest, along the robot's axes.
+
+    A dense track is integrated along the whole recorded path in the robot's own frame, at the heading
+    the truth gives at every sample (trajectory.path_travel): exact for any path, however much the
+    strafe turns the robot. A sparse track (a tape measure: a start and an end pose) can only give the
+    constant twist that joins its ends (SE(2) logarithm in the start frame): exact for an arc, and for
+    translations only while the turn stays under 1.5 rad.
+    """
+    track = make_track(run.truth) if track is None else track
     p0, p1 = rest_pose(track, at_end=False), rest_pose(track, at_end=True)
     dth = p1.theta - p0.theta
     notes = []
     target = run.target
-    # A dense track unwraps the heading reliably while samples are less than half a turn apart.
-    rate = abs(run.command[2]) * 1.5 + 0.5
-    dense = len(track) >= 10 and track.max_gap * rate < np.pi
-    if not dense:
+    if dense_track(run, track):
+        travel = path_travel(track, p0, p1)
+    else:
         k = np.round((target[2] - dth) / (2 * np.pi))
         if k != 0:
             notes.append(f"heading change taken as {dth + 2 * np.pi * k:.3f} rad (nearest to the target; "
                          "the track is too sparse to count turns)")
         dth = dth + 2 * np.pi * k
-    travel = relative_twist(p0, p1, dth)
-    if abs(dth) >= 1.5:
-        travel[:2] = np.nan if run.kind == "translate" else travel[:2]
+        travel = relative_twist(p0, p1, dth)
+        if abs(dth) >= 1.5 and run.kind == "translate":
+            travel[:2] = np.nan
     se_p = float(np.hypot(p0.sigma_mm, p1.sigma_mm))
     se_a = float(np.hypot(p0.sigma_rad, p1.sigma_rad))
     slip = _slip_se(run, track)
@@ -377,7 +417,8 @@ def analyse_travel(run: Run) -> TravelRun:
         out.problem = f"the robot never moved (stayed within {dist:.0f} mm and {turn:.2f} rad of its start)"
         return out
     if run.kind == "translate" and not np.all(np.isfinite(travel[:2])):
-        out.problem = f"turned {dth:.2f} rad during a translation; cannot measure its travel"
+        out.problem = (f"turned {dth:.2f} rad during a translation and the track is too sparse to follow the "
+                       "path; cannot measure its travel")
         return out
     # A run that went the other way than its target says is a mislabelled or mis-tracked run, not a
     # scale: a least-squares fit through it would give a factor the core refuses (or a silly one).
@@ -439,17 +480,43 @@ def _lstsq(A: np.ndarray, d: np.ndarray, sd: np.ndarray):
 
 # --- the whole fit ---------------------------------------------------------------------------------
 
+def check_truth(w: Warmup, run: Run, track: Track) -> None:
+    """DataError (naming the file and the run) when a run's truth cannot be used at all: a max-speed run
+    with too few samples to see a speed, a dense track with a gap the robot could turn half a turn in,
+    a jump no walking robot makes."""
+    where = f"run {run.index} ({run.direction or run.kind})"
+    if run.kind == "max_speed" and len(track) < MIN_DENSE_SAMPLES:
+        raise DataError(w.path, f"{where}: only {len(track)} usable truth samples over {track.span:.2f} s; a max-speed "
+                                f"run needs a dense track (at least {MIN_DENSE_SAMPLES}; an overhead camera gives ~30 per s)")
+    if run.kind == "max_speed" or len(track) >= 10:
+        gaps = np.diff(track.t)
+        k = int(np.argmax(gaps))
+        rate = turn_rate_bound(run)
+        if gaps[k] * rate >= np.pi:
+            raise DataError(w.path, f"{where}: the truth has a gap of {gaps[k]:.2f} s after t = {track.t[k]:.3f} s, "
+                                    f"in which the robot may turn half a turn unseen (up to {rate:.2g} rad/s); "
+                                    "its heading cannot be followed")
+    jump = find_jump(track)
+    if jump is not None:
+        raise DataError(w.path, f"{where}: {jump}")
+
+
 def fit_warmup(w: Warmup) -> OdometryFit:
     """Fit max speeds, accelerations, scales and strafe_turn from a validated warm-up.
 
     Quantities the warm-up cannot give (no run for them, or every such run unusable) are None and
-    listed in `missing` with the reason; unusable runs are listed in `excluded`.
+    listed in `missing` with the reason; unusable runs are listed in `excluded`. A run whose truth
+    cannot be used at all (check_truth) raises DataError naming it.
     """
     excluded, warnings, missing = [], [], {}
+    tracks = {}
+    for r in w.runs:
+        tracks[r.index] = make_track(r.truth)
+        check_truth(w, r, tracks[r.index])
     max_runs = []
     timed = str(w.extra.get("time_origin", "")).lower() == "command start"
     for r in w.runs_of("max_speed"):
-        a = analyse_max_speed(r, timed)
+        a = analyse_max_speed(r, timed, tracks[r.index])
         max_runs.append(a)
         if a.problem:
             excluded.append({"run": r.index, "kind": r.kind, "direction": r.direction, "reason": a.problem})
@@ -478,13 +545,16 @@ def fit_warmup(w: Warmup) -> OdometryFit:
     travel_runs = []
     for r in w.runs:
         if r.kind in ("translate", "rotate"):
-            a = analyse_travel(r)
+            a = analyse_travel(r, tracks[r.index])
+            if a.problem is None:
+                a.problem = saturated(a, max_speed)
             travel_runs.append(a)
             if a.problem:
                 excluded.append({"run": r.index, "kind": r.kind, "reason": a.problem})
             for n in a.notes:
                 warnings.append(f"run {r.index} ({r.kind}): {n}")
     good = [a for a in travel_runs if a.problem is None]
+    rtr = run_to_run_variation(good)
     scale = {}
     for k, axis in ((0, "x"), (1, "y")):
         rows = [a for a in good if a.run.kind == "translate" and abs(a.run.target[k]) > 0]
@@ -495,7 +565,7 @@ def fit_warmup(w: Warmup) -> OdometryFit:
             continue
         A = np.array([[a.run.target[k]] for a in rows])
         d = np.array([a.travel[k] for a in rows])
-        sd = np.array([a.sigma[k] for a in rows])
+        sd = np.hypot([a.sigma[k] for a in rows], rtr * np.abs(d))
         x, se = _lstsq(A, d, sd)
         scale[axis] = Estimate(float(x[0]), _none(se[0]), [a.run.index for a in rows])
     # Heading change = scale_theta * target_theta + strafe_turn * target_y, over every usable run.
@@ -511,7 +581,7 @@ def fit_warmup(w: Warmup) -> OdometryFit:
         use = [a for a in rows if all(abs(a.run.target[c]) == 0 for c in (1, 2) if c not in cols)]
         A = np.array([[a.run.target[c] for c in cols] for a in use])
         d = np.array([a.travel[2] for a in use])
-        sd = np.array([a.sigma[2] for a in use])
+        sd = np.hypot([a.sigma[2] for a in use], rtr * np.abs(d))
         x, se = _lstsq(A, d, sd)
         sol = dict(zip(cols, zip(x, se)))
         ids = [a.run.index for a in use]
@@ -524,8 +594,94 @@ def fit_warmup(w: Warmup) -> OdometryFit:
         scale["theta"] = Estimate(note=missing["scale.theta"])
         strafe = Estimate(note=missing["strafe_turn"])
     scale = {k: scale[k] for k in ("x", "y", "theta")}
-    return OdometryFit(max_speed=max_speed, scale=scale, strafe_turn=strafe, accel=accel, max_runs=max_runs,
-                       travel_runs=travel_runs, missing=missing, excluded=excluded, warnings=warnings)
+    for e in max_speed.values():
+        # One run's speed is off by the run-to-run variation its own track cannot show.
+        if e.ok and e.sigma is not None and np.isfinite(e.sigma):
+            e.sigma = float(np.hypot(e.sigma, rtr * e.value / np.sqrt(len(e.runs))))
+    fit = OdometryFit(max_speed=max_speed, scale=scale, strafe_turn=strafe, accel=accel, max_runs=max_runs,
+                      travel_runs=travel_runs, missing=missing, excluded=excluded, warnings=warnings,
+                      run_to_run=float(rtr))
+    fit.warnings += loose_warnings(fit)
+    return fit
+
+
+def saturated(a: TravelRun, max_speed: dict) -> str | None:
+    """Why a translate/rotate run cannot give its scale because the body was at its speed limit the whole
+    way (its travel then shows the limit, not the scale), or None.
+
+    The run's speed over the middle of its travel (dense tracks) or its mean speed (sparse ones) is
+    compared with the max-speed run's speed in the same direction: within 2 % of it (or above) is the limit.
+    """
+    run, target = a.run, a.run.target
+    k = 2 if run.kind == "rotate" else int(np.argmax(np.abs(target[:2])))
+    d = {0: ("forward", "backward"), 1: ("left", "right"), 2: ("turn_left", "turn_right")}[k][0 if target[k] > 0 else 1]
+    top = max_speed.get(d)
+    if top is None or not top.ok or not np.isfinite(a.travel[k]):
+        return None
+    total = abs(float(a.travel[k]))
+    speed = total / run.duration
+    tr = a.track
+    if len(tr) >= 20:
+        if k == 2:
+            prog = np.sign(target[2]) * (tr.theta - tr.theta[0])
+        else:
+            prog = np.sign(target[k]) * body_progress(tr)[k]
+        mid = (prog > 0.2 * total) & (prog < 0.8 * total)
+        if mid.sum() >= 10:
+            speed = float(np.polyfit(tr.t[mid], prog[mid], 1)[0])
+    if speed < 0.98 * top.value:
+        return None
+    unit = "rad/s" if k == 2 else "mm/s"
+    return (f"saturated throughout: it moved at {speed:.4g} {unit}, the measured maximum {d.replace('_', ' ')} is "
+            f"{top.value:.4g} {unit}; its travel shows the limit, not the scale (command less than the maximum)")
+
+
+def run_to_run_variation(good: list) -> float:
+    """Relative speed variation between runs that their own tracks cannot show (a run walked 1 % faster
+    than the next, from the battery, the carpet, the gait's start), pooled over the translate and rotate
+    runs: the scatter of each axis's per-run ratios travel / target beyond what the runs' own noise
+    explains. 0 when the runs agree within their noise or no axis has two runs."""
+    q = own = 0.0
+    dof = 0
+    groups = {}
+    for a in good:
+        k = 2 if a.run.kind == "rotate" else int(np.argmax(np.abs(a.run.target[:2])))
+        groups.setdefault(k, []).append(a)
+    for k, runs in groups.items():
+        if len(runs) < 2:
+            continue
+        r = np.array([a.travel[k] / a.run.target[k] for a in runs])
+        sig = np.array([a.sigma[k] / abs(a.run.target[k]) for a in runs])
+        if not np.all(np.isfinite(r)) or not np.all(np.isfinite(sig)):
+            continue
+        rel = r / np.mean(r)
+        q += float(np.sum((rel - rel.mean()) ** 2))
+        own += float(np.sum((sig / np.mean(r)) ** 2)) * (len(runs) - 1) / len(runs)
+        dof += len(runs) - 1
+    if dof == 0:
+        return 0.0
+    return float(np.sqrt(max(0.0, (q - own) / dof)))
+
+
+def loose_warnings(fit: OdometryFit) -> list[str]:
+    """A warning per fitted parameter the runs do not pin down: its 95 % interval is wider than LOOSE_REL
+    of its value (strafe_turn: than half its value, and than 0.05 rad/s of turn at the fastest strafe)."""
+    out = []
+    side = [e.value for d, e in fit.max_speed.items() if d in ("left", "right") and e.ok] or [250.0]
+    entries = [(f"max_speed.{d}", e, "max_speed") for d, e in fit.max_speed.items()]
+    entries += [(f"scale.{a}", e, "scale") for a, e in fit.scale.items()] + [("strafe_turn", fit.strafe_turn, "strafe_turn")]
+    for name, e, group in entries:
+        ci = e.interval
+        if ci is None:
+            continue
+        half = 0.5 * (ci[1] - ci[0])
+        rel = half / max(abs(e.value), 1e-12)
+        if group == "strafe_turn" and half * max(side) < 0.05:
+            continue
+        if rel > LOOSE_REL[group]:
+            out.append(f"{name} is not pinned by the runs: its 95 % interval is +-{100 * rel:.1f} % of the value "
+                       f"(runs {', '.join(map(str, e.runs))}); record longer or more runs")
+    return out
 
 
 def _none(x) -> float | None:

@@ -228,3 +228,51 @@ def max_excursion(track: Track) -> tuple[float, float]:
     d = np.hypot(track.x - p0.x, track.y - p0.y)
     a = np.abs(track.theta - p0.theta)
     return float(np.percentile(d, 90)), float(np.percentile(a, 90))
+
+
+def path_travel(track: Track, p0: RestPose, p1: RestPose) -> np.ndarray:
+    """(dx, dy, dtheta): the travel along the robot's own axes over the whole recorded path, rest to rest.
+
+    Every displacement between samples is turned into the body frame at the heading the truth gives
+    at that moment (body_progress) and summed, so the travel is right for any path: an arc, a strafe
+    whose turn builds up with the ramp, a turn of more than a radian. The ends are the medians of the
+    body progress over the rest windows of p0 and p1 (their `samples` first and last samples). dx, dy in
+    mm, dtheta in rad (the unwrapped heading change).
+    """
+    bx, by = body_progress(track)
+    a, b = slice(0, p0.samples), slice(len(track) - p1.samples, len(track))
+    # The body frame of body_progress is the robot's frame at each sample; the sum is along the path, in
+    # the robot's own frame as it turned: what the walk's odometry integrates.
+    return np.array([float(np.median(bx[b]) - np.median(bx[a])), float(np.median(by[b]) - np.median(by[a])),
+                     float(p1.theta - p0.theta)])
+
+
+MAX_WALK_MM_S = 1500.0       # three times an ERS-7's fastest walk (~0.5 m/s): faster is a jump in the track
+MAX_TURN_RAD_S = 12.0        # three times its fastest turn (~4 rad/s)
+MIN_JUMP_MM = 100.0          # below this a step between samples may be camera noise over a short interval
+MIN_JUMP_RAD = 0.6
+
+
+def find_jump(track: Track) -> str | None:
+    """A step between consecutive samples that no walking robot makes (after glitches are removed), or None.
+
+    A jump is further than MIN_JUMP_MM (and 10 sigma of the camera's noise) at more than MAX_WALK_MM_S,
+    or a heading step over MIN_JUMP_RAD at more than MAX_TURN_RAD_S: a mis-tracked robot, a track that
+    switched robots, or two recordings joined.
+    """
+    if len(track) < 2:
+        return None
+    dt = np.diff(track.t)
+    d = np.hypot(np.diff(track.x), np.diff(track.y))
+    a = np.abs(np.diff(track.theta))
+    bad_p = (d > max(MIN_JUMP_MM, 10.0 * track.sigma_mm)) & (d > MAX_WALK_MM_S * dt)
+    bad_a = (a > max(MIN_JUMP_RAD, 10.0 * track.sigma_rad)) & (a > MAX_TURN_RAD_S * dt)
+    k = np.flatnonzero(bad_p | bad_a)
+    if not k.size:
+        return None
+    k = int(k[0])
+    if bad_p[k]:
+        return (f"the track jumps {d[k]:.0f} mm in {dt[k]:.3g} s at t = {track.t[k + 1]:.3f} s "
+                f"({d[k] / dt[k]:.0f} mm/s; a walking ERS-7 makes at most ~500 mm/s)")
+    return (f"the heading jumps {a[k]:.2f} rad in {dt[k]:.3g} s at t = {track.t[k + 1]:.3f} s "
+            f"({a[k] / dt[k]:.1f} rad/s; a walking ERS-7 turns at most ~4 rad/s)")

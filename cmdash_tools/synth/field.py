@@ -56,18 +56,34 @@ def check_outputs(out: str | Path, distortion: bool, force: bool) -> Path:
     return side
 
 
+def _render_init(seed: int, supersample: int, coeffs, roll_deg: float):
+    """A worker's state for `synth field` (cmdash_tools.parallel): the field, the camera, its own renderer."""
+    cam = load_camera()
+    return load_field(), cam, FieldRenderer(cam, supersample), seed, coeffs, math.radians(roll_deg)
+
+
+def _render_work(state, k: int) -> tuple:
+    """Frame k, drawn from its own stream: (yuv, mask, camera pose, robot pose, truth, its spec as JSON)."""
+    fld, cam, renderer, seed, coeffs, roll = state
+    yuv, mask, spec, truth, _ = render_frame(fld, cam, renderer, frame_rng(seed, k), coeffs, roll)
+    return yuv, mask, spec.T_robot_camera, spec.robot_pose, truth, spec.to_json()
+
+
 def render_field_set(out: str | Path, frames: int, seed: int, roll_deg: float = 3.0, distortion: bool = True,
                      force: bool = False, supersample: int = 3, coefficients_seed: int | None = None,
-                     on_frame: Callable[[int, np.ndarray, np.ndarray], None] | None = None) -> dict:
+                     on_frame: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+                     workers: int | None = 1, dask: str | None = None) -> dict:
     """Render `frames` frames into the image set `out` (and `out`.distortion.json unless
     distortion=False). `roll_deg` bounds the camera's roll (deg). The distortion is that of synthetic
     camera `coefficients_seed` (default: `seed`), the same camera as a uniform set of that seed. `on_frame(k, yuv, mask)` is
-    called after each frame (progress, contact sheets). Returns the summary of the command."""
+    called after each frame (progress, contact sheets). `workers` / `dask`: how the frames are spread
+    (cmdash_tools.parallel); every frame comes from its own random stream, so the set does not depend on it.
+    Returns the summary of the command."""
+    from ..parallel import map_frames
+
     out = Path(out)
     side = check_outputs(out, distortion, force)
-    fld = load_field()
     cam = load_camera()
-    renderer = FieldRenderer(cam, supersample)
     kseed = int(seed if coefficients_seed is None else coefficients_seed)
     coeffs = camera_coefficients(kseed, cam.width, cam.height) if distortion else None
     counts = {"lines": 0, "corners": 0, "circle_frames": 0, "robots": 0, "ball_frames": 0,
@@ -77,12 +93,12 @@ def render_field_set(out: str | Path, frames: int, seed: int, roll_deg: float = 
                           "roll_max_deg": float(roll_deg), "distorted": bool(distortion),
                           "distortion_camera": kseed if distortion else None}}
     with ImageSetWriter(out, kind="field", camera=cam.intrinsics_dict(), classes=CANONICAL_CLASSES,
-                        force=force, extra_meta=meta) as w:
-        for k in range(frames):
-            rng = frame_rng(seed, k)
-            yuv, mask, spec, truth, _ = render_frame(fld, cam, renderer, rng, coeffs, math.radians(roll_deg))
-            w.add(f"{k + 1:06d}", yuv, mask=mask, camera_pose=spec.T_robot_camera, robot_pose=spec.robot_pose,
-                  truth=truth, extra={"synth": spec.to_json()})
+                        force=force, extra_meta=meta) as w, \
+            map_frames(frames, _render_init, (int(seed), int(supersample), coeffs, float(roll_deg)), _render_work,
+                       workers, dask) as results:
+        for k, (yuv, mask, camera_pose, robot_pose, truth, spec_json) in results:
+            w.add(f"{k + 1:06d}", yuv, mask=mask, camera_pose=camera_pose, robot_pose=robot_pose,
+                  truth=truth, extra={"synth": spec_json})
             _count(counts, truth)
             if on_frame is not None:
                 on_frame(k, yuv, mask)
