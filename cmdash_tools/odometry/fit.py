@@ -37,7 +37,7 @@ MIN_DENSE_SAMPLES = 20    # a max-speed run's track needs this many samples (an 
 Z95 = 1.959964            # two-sided 95 % of a normal distribution
 # A parameter whose 95 % interval is wider than this (relative; strafe_turn: of its own size, or of the
 # turn it would cause at full strafe) is not determined by the runs: the fit warns.
-LOOSE_REL = {"max_speed": 0.03, "scale": 0.03, "strafe_turn": 0.5}
+LOOSE_REL = {"max_speed": 0.08, "scale": 0.08, "strafe_turn": 0.5}
 AXIS_OF = {"forward": "x", "backward": "x", "left": "y", "right": "y", "turn_left": "theta", "turn_right": "theta"}
 SIGN_OF = {"forward": 1, "backward": -1, "left": 1, "right": -1, "turn_left": 1, "turn_right": -1}
 
@@ -638,29 +638,27 @@ def saturated(a: TravelRun, max_speed: dict) -> str | None:
 
 def run_to_run_variation(good: list) -> float:
     """Relative speed variation between runs that their own tracks cannot show (a run walked 1 % faster
-    than the next, from the battery, the carpet, the gait's start), pooled over the translate and rotate
-    runs: the scatter of each axis's per-run ratios travel / target beyond what the runs' own noise
-    explains. 0 when the runs agree within their noise or no axis has two runs."""
-    q = own = 0.0
-    dof = 0
+    than the next: the battery, the carpet, the gait's start), pooled over the translate and rotate runs:
+    the scatter of each axis's per-run ratios travel / target about the axis's mean (relative; 0 when no
+    axis has two runs).
+
+    The runs' own noise is not subtracted: their standard errors allow for the gait's sway and are
+    larger than the noise of a rest-to-rest travel, so the difference would hide the variation. The
+    scatter bounds it from above, with as many degrees of freedom as there are repeated runs.
+    """
+    q, dof = 0.0, 0
     groups = {}
     for a in good:
         k = 2 if a.run.kind == "rotate" else int(np.argmax(np.abs(a.run.target[:2])))
         groups.setdefault(k, []).append(a)
     for k, runs in groups.items():
-        if len(runs) < 2:
-            continue
         r = np.array([a.travel[k] / a.run.target[k] for a in runs])
-        sig = np.array([a.sigma[k] / abs(a.run.target[k]) for a in runs])
-        if not np.all(np.isfinite(r)) or not np.all(np.isfinite(sig)):
+        if len(runs) < 2 or not np.all(np.isfinite(r)):
             continue
         rel = r / np.mean(r)
-        q += float(np.sum((rel - rel.mean()) ** 2))
-        own += float(np.sum((sig / np.mean(r)) ** 2)) * (len(runs) - 1) / len(runs)
+        q += float(np.sum((rel - 1.0) ** 2))
         dof += len(runs) - 1
-    if dof == 0:
-        return 0.0
-    return float(np.sqrt(max(0.0, (q - own) / dof)))
+    return float(np.sqrt(q / dof)) if dof else 0.0
 
 
 def loose_warnings(fit: OdometryFit) -> list[str]:

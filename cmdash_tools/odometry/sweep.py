@@ -1,10 +1,12 @@
 """The accuracy sweep: simulate, fit and square-test many robots; print the worst cases.
 
-    python -m cmdash_tools.odometry.sweep --seeds 50            # seeds 0..49
+    python -m cmdash_tools.odometry.sweep --seeds 50            # seeds 0..49: even normal, odd strong coupling
+    python -m cmdash_tools.odometry.sweep --seeds 50 --case strong   # every robot strongly coupled
     python -m cmdash_tools.odometry.sweep --seeds 50 --json     # one JSON object on stdout
 
-Targets (issue 7): max speeds within 3 %, scales within 2 %, strafe_turn within 10 % of the truth;
-the square test's end error shrinks at least 5x with the fitted parameters.
+Targets (issue 14, over robots that include the strong-coupling case): max speeds, scales within 1 %,
+strafe_turn within 5 % of the truth; the truth inside the fit's 95 % interval for at least 90 % of the
+parameters; the square test's end error shrinks at least 5x with the fitted parameters.
 """
 
 from __future__ import annotations
@@ -22,21 +24,30 @@ from .pipeline import default_params, nominal_params
 from .square import square_test
 from .workflow import params_from_fit
 
-TARGETS = {"max_speed": 3.0, "scale": 2.0, "strafe_turn": 10.0, "square_ratio": 5.0}
+TARGETS = {"max_speed": 1.0, "scale": 1.0, "strafe_turn": 5.0, "square_ratio": 5.0, "coverage": 0.90}
+CASES = ("mixed", "normal", "strong")
 
 
-def evaluate_seed(seed: int, square: bool = True) -> dict:
-    """Relative errors (%) of every fitted quantity for one simulated robot, and its square test."""
-    w, truth = simulate_warmup(seed)
+def case_of(seed: int, case: str) -> str:
+    """The simulated robot's case: "mixed" makes odd seeds strongly coupled."""
+    return ("strong" if seed % 2 else "normal") if case == "mixed" else case
+
+
+def evaluate_seed(seed: int, square: bool = True, case: str = "normal") -> dict:
+    """Relative errors (%) of every fitted quantity for one simulated robot, whether the truth lies in
+    its 95 % interval, and its square test."""
+    w, truth = simulate_warmup(seed, case=case)
     fit = fit_warmup(w)
-    err = {}
-    for d, e in fit.max_speed.items():
-        err[f"max_speed.{d}"] = np.nan if not e.ok else 100.0 * (e.value / truth.max_speed[d] - 1.0)
-    for a, e in fit.scale.items():
-        err[f"scale.{a}"] = np.nan if not e.ok else 100.0 * (e.value / truth.scale[a] - 1.0)
-    e = fit.strafe_turn
-    err["strafe_turn"] = np.nan if not e.ok else 100.0 * (e.value / truth.strafe_turn - 1.0)
-    out = {"seed": seed, "error_pct": err, "missing": sorted(fit.missing)}
+    err, inside = {}, {}
+    entries = [(f"max_speed.{d}", e, truth.max_speed[d]) for d, e in fit.max_speed.items()]
+    entries += [(f"scale.{a}", e, truth.scale[a]) for a, e in fit.scale.items()]
+    entries += [("strafe_turn", fit.strafe_turn, truth.strafe_turn)]
+    for name, e, tv in entries:
+        err[name] = np.nan if not e.ok else 100.0 * (e.value / tv - 1.0)
+        ci = e.interval
+        inside[name] = None if ci is None else bool(ci[0] <= tv <= ci[1])
+    out = {"seed": seed, "case": case, "error_pct": err, "inside_95": inside, "missing": sorted(fit.missing),
+           "warnings": list(fit.warnings)}
     if square:
         params, _ = params_from_fit(fit, default_params())
         sq = square_test(truth, params, nominal_params(truth.walk_range), seed=seed)
@@ -47,12 +58,13 @@ def evaluate_seed(seed: int, square: bool = True) -> dict:
     return out
 
 
-def sweep(seeds, square: bool = True, log=None) -> dict:
-    """Worst cases over `seeds`: the largest |error| per group (%), the smallest square ratios."""
+def sweep(seeds, square: bool = True, log=None, case: str = "mixed") -> dict:
+    """Worst cases over `seeds`: the largest |error| per group (%), the smallest square ratios, and the
+    share of parameters whose truth lies inside the fit's 95 % interval."""
     rows = []
     for s in seeds:
         t0 = time.perf_counter()
-        rows.append(evaluate_seed(int(s), square))
+        rows.append(evaluate_seed(int(s), square, case_of(int(s), case)))
         if log:
             r = rows[-1]
             worst = max(abs(v) for v in r["error_pct"].values())
@@ -71,7 +83,15 @@ def sweep(seeds, square: bool = True, log=None) -> dict:
         v, s, k = max(vals)
         worst[group] = {"error_pct": v, "seed": s, "quantity": k, "target_pct": TARGETS[group],
                         "met": v <= TARGETS[group]}
-    out = {"seeds": len(rows), "worst": worst}
+    flags = [v for r in rows for v in r["inside_95"].values()]
+    cov = float(np.mean([bool(v) for v in flags])) if flags else float("nan")
+    worst["coverage_95"] = {"share": cov, "parameters": len(flags), "target": TARGETS["coverage"],
+                            "met": bool(cov >= TARGETS["coverage"]),
+                            "by_group": {g: float(np.mean([bool(v) for r in rows for k, v in r["inside_95"].items()
+                                                           if k.split(".")[0] == g]))
+                                         for g in ("max_speed", "scale", "strafe_turn")}}
+    out = {"seeds": len(rows), "cases": {c: sum(r["case"] == c for r in rows) for c in ("normal", "strong")},
+           "worst": worst}
     if square:
         for shape in rows[0]["square"]:
             ratios = [(r["square"][shape]["ratio"], r["seed"]) for r in rows]
@@ -92,15 +112,23 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=50, help="how many seeds (from --start)")
     ap.add_argument("--start", type=int, default=0)
     ap.add_argument("--no-square", action="store_true", help="fit accuracy only")
+    ap.add_argument("--case", choices=CASES, default="mixed",
+                    help="mixed: odd seeds strongly coupled (strafe turn up to 0.6 rad/s at full strafe)")
     ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
     a = ap.parse_args(argv)
-    res = sweep(range(a.start, a.start + a.seeds), not a.no_square, log=lambda m: print(m, file=sys.stderr))
+    res = sweep(range(a.start, a.start + a.seeds), not a.no_square, log=lambda m: print(m, file=sys.stderr),
+                case=a.case)
     if a.json:
         print(json.dumps(res, default=float))
         return 0
-    print(f"{res['seeds']} simulated robots (seeds {a.start}..{a.start + a.seeds - 1}); worst cases:")
+    print(f"{res['seeds']} simulated robots (seeds {a.start}..{a.start + a.seeds - 1}; {res['cases']['normal']} "
+          f"normal, {res['cases']['strong']} strongly coupled); worst cases:")
     for k, v in res["worst"].items():
-        if k.startswith("square"):
+        if k == "coverage_95":
+            print(f"  {k:24s} truth inside the 95 % interval for {100 * v['share']:.1f} % of {v['parameters']} "
+                  f"parameters (" + ", ".join(f"{g} {100 * x:.0f} %" for g, x in v["by_group"].items())
+                  + f")  target >= {100 * v['target']:.0f} %: {'met' if v['met'] else 'NOT MET'}")
+        elif k.startswith("square"):
             print(f"  {k:24s} x{v['ratio']:.1f} (seed {v['seed']}: {v['without_mm']:.0f} -> {v['with_mm']:.1f} mm; "
                   f"median x{v['median_ratio']:.1f}; worst 'with' {v['max_with_mm']:.1f} mm; "
                   f"noise-free worst x{v['worst_noise_free_ratio']:.1f})  "

@@ -27,6 +27,7 @@ import numpy as np
 from ..io.warmup import DIRECTIONS, Run, Warmup
 
 AXES = ("x", "y", "theta")
+CASES = ("normal", "strong")
 # The walk's command range (its claimed maximum speeds) is drawn around an ERS-7 walk of 2005.
 _RANGE_DRAW = {"forward": (300.0, 450.0), "backward": (200.0, 320.0), "sideways": (200.0, 300.0),
                "turn": (2.0, 3.5)}
@@ -47,6 +48,7 @@ class RobotTruth:
     sway: dict = field(default_factory=lambda: {"x": 2.0, "y": 4.0, "theta": 0.01, "hz": 2.0})
     camera: dict = field(default_factory=lambda: {"hz": 30.0, "sigma_mm": 3.0, "sigma_rad": 0.01,
                                                   "dropout": 0.02, "burst_per_run": 0.3, "outlier": 0.005})
+    case: str = "normal"            # "normal" or "strong" (strong strafe coupling; see draw)
 
     @property
     def max_speed(self) -> dict:
@@ -66,8 +68,15 @@ class RobotTruth:
         return cls(**{k: v for k, v in d.items() if k in keys})
 
     @classmethod
-    def draw(cls, seed: int) -> "RobotTruth":
-        """A robot with systematic errors drawn away from zero, as a real walk's are."""
+    def draw(cls, seed: int, case: str = "normal") -> "RobotTruth":
+        """A robot with systematic errors drawn away from zero, as a real walk's are.
+
+        case "strong" (issue 14's strong coupling): the strafe turns the robot by 0.2-0.6 rad/s at the
+        walk's full sideways command (either sign), every ramp to a maximum lasts 0.3 s, the gait sways
+        by 3 mm and the overhead camera's noise is 5 mm and 0.01 rad.
+        """
+        if case not in CASES:
+            raise ValueError(f"unknown case {case!r}, expected one of {', '.join(CASES)}")
         rng = np.random.default_rng([seed, 7])
 
         def off(lo, hi):
@@ -88,9 +97,18 @@ class RobotTruth:
                 "hz": float(rng.uniform(1.5, 2.5))}
         camera = {"hz": 30.0, "sigma_mm": float(rng.uniform(1.5, 4.0)), "sigma_rad": float(rng.uniform(0.005, 0.015)),
                   "dropout": 0.02, "burst_per_run": 0.3, "outlier": 0.005}
+        strafe_turn = off(1.5e-4, 6e-4)
+        if case == "strong":
+            strafe_turn = off(0.2, 0.6) / s
+            top = {"x": max(min(scale["x"] * walk_range[d], limit[d]) for d in ("forward", "backward")),
+                   "y": max(min(scale["y"] * walk_range[d], limit[d]) for d in ("left", "right")),
+                   "theta": max(min(scale["theta"] * walk_range[d], limit[d]) for d in ("turn_left", "turn_right"))}
+            accel = {a: top[a] / 0.3 for a in AXES}
+            sway = {"x": 3.0, "y": 3.0, "theta": sway["theta"], "hz": sway["hz"]}
+            camera = {**camera, "sigma_mm": 5.0, "sigma_rad": 0.01}
         return cls(seed=int(seed), walk_range=walk_range, limit=limit, scale=scale,
-                   strafe_turn=off(1.5e-4, 6e-4), accel=accel, sway=sway, camera=camera,
-                   slip_sigma=float(rng.uniform(0.003, 0.01)))
+                   strafe_turn=strafe_turn, accel=accel, sway=sway, camera=camera,
+                   slip_sigma=float(rng.uniform(0.003, 0.01)), case=case)
 
 
 class SimRobot:
@@ -259,9 +277,9 @@ def warmup_plan(truth: RobotTruth) -> list[dict]:
     return plan
 
 
-def simulate_warmup(seed: int, truth: RobotTruth | None = None) -> tuple[Warmup, RobotTruth]:
-    """A whole simulated warm-up of the robot drawn from `seed` (or of `truth`), and its hidden truth."""
-    truth = truth if truth is not None else RobotTruth.draw(seed)
+def simulate_warmup(seed: int, truth: RobotTruth | None = None, case: str = "normal") -> tuple[Warmup, RobotTruth]:
+    """A whole simulated warm-up of the robot drawn from `seed` and `case` (or of `truth`), and its hidden truth."""
+    truth = truth if truth is not None else RobotTruth.draw(seed, case)
     rng = np.random.default_rng([seed, 11])
     runs = []
     for i, p in enumerate(warmup_plan(truth)):
