@@ -87,6 +87,10 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
 def _run_chunk_packed(job):
     return run_chunk(*job)
 
@@ -150,7 +154,14 @@ class FrameResults:
 
         parts = self._parts()
         jobs = [(self.token, self.init, self.args, self.work, c) for c in chunks(self.n, parts)]
-        self._pool = mp.get_context("spawn").Pool(parts, initializer=_ignore_sigint)
+        # The workers start with SIGINT ignored (a disposition survives exec), so a Ctrl-C while they import
+        # gives no tracebacks from them: only this process acts on it, by terminating the pool.
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+        try:
+            self._pool = mp.get_context("spawn").Pool(parts, initializer=_ignore_sigint)
+        finally:
+            if old is not None:
+                signal.signal(signal.SIGINT, old)
         for c, res in zip(jobs, self._pool.imap(_run_chunk_packed, jobs)):
             yield from zip(c[4], res)
         self._pool.close()

@@ -236,7 +236,9 @@ def test_ctrl_c_stops_every_worker_and_leaves_nothing(data, tmp_path):
     out = tmp_path / "ev"
     cmd = [sys.executable, "-c", "from cmdash_tools.cli import main; main()", "eval", "vision", "--tables", str(t),
            str(big), "-o", str(out), "--workers", "2"]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    # SIGINT back to its default in the child, as in a terminal (a shell's background job would ignore it).
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(6.0)          # the pool has started and frames are on the way
     os.killpg(p.pid, signal.SIGINT)
     try:
@@ -245,7 +247,13 @@ def test_ctrl_c_stops_every_worker_and_leaves_nothing(data, tmp_path):
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode != 0
-    time.sleep(1.0)
-    with pytest.raises(ProcessLookupError):      # no worker of the group is left
-        os.killpg(p.pid, 0)
+    assert "Traceback" not in p.stderr.read().decode()
+    for _ in range(40):                          # no worker of the group is left (give them a moment)
+        try:
+            os.killpg(p.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.25)
+    else:
+        pytest.fail("a worker outlived the command")
     assert not out.exists() and not list(tmp_path.iterdir())
