@@ -44,21 +44,24 @@ def fit_odometry_cmd(warmup, out, tables, truth, strict, tick, force, as_json):
     from ..odometry.workflow import fit_odometry
 
     s = fit_odometry(warmup, out, tables=tables, truth_path=truth, force=force, strict=strict, tick_dt=tick, log=log)
-    ms, sc, un = s["max_speed"], s["scale"], s["uncertainty"]
+    ms, sc, ci = s["max_speed"], s["scale"], s["interval"]
 
-    def f(v, sig, fmt):
+    def f(v, c, fmt):
+        # The value with its 95 % interval beside it.
         if v is None:
             return "missing"
-        return f"{v:{fmt}}" + ("" if sig is None else f" +- {sig:.2g}")
+        return f"{v:{fmt}}" + ("" if c is None else f" [{c[0]:{fmt}}, {c[1]:{fmt}}]")
 
     lines = [f"wrote {out} (odometry table + report {s['report']})"
              + (" -- PARTIAL fit" if s["partial"] else "")]
-    lines.append("  max speed (mm/s, rad/s): " + ", ".join(
-        f"{d} {f(ms[d], un['max_speed'][d], '.4g')}" for d in ms))
-    lines.append("  scale: " + ", ".join(f"{a} {f(sc[a], un['scale'][a], '.4f')}" for a in sc)
-                 + f"; strafe_turn {f(s['strafe_turn'], un['strafe_turn'], '.3e')} rad/s per mm/s")
+    lines.append("  max speed (mm/s, rad/s; 95 % intervals): " + ", ".join(
+        f"{d} {f(ms[d], ci['max_speed'][d], '.4g')}" for d in ms))
+    lines.append("  scale: " + ", ".join(f"{a} {f(sc[a], ci['scale'][a], '.4f')}" for a in sc)
+                 + f"; strafe_turn {f(s['strafe_turn'], ci['strafe_turn'], '.3e')} rad/s per mm/s")
     for k, why in s["missing"].items():
         lines.append(f"  missing {k}: {why} (table: {s['filled_from'].get(k, '')})")
+    for msg in s["warnings"]:
+        log(f"warning: {msg}")
     for sq, r in s.get("square_test", {}).items():
         lines.append(f"  square test ({sq}): end error {r['without']['end_error_mm']:.0f} mm without, "
                      f"{r['with']['end_error_mm']:.1f} mm with the fit (x{r['ratio']:.1f})")

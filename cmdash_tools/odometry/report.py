@@ -141,15 +141,22 @@ def build_report(fit: OdometryFit, params: dict, filled: dict, source: str, trut
              "claims (the run's target); strafe_turn from the heading drift of the sideways runs.")
     s = fit.summary()
     rows = []
+    ci = s["interval"]
+
+    def span(c):
+        return "" if c is None else f"[{c[0]:.6g}, {c[1]:.6g}]"
+
     for d, v in s["max_speed"].items():
-        rows.append([f"max_speed.{d}", v, s["uncertainty"]["max_speed"][d], "rad/s" if d.startswith("turn") else "mm/s"])
+        rows.append([f"max_speed.{d}", v, s["uncertainty"]["max_speed"][d], span(ci["max_speed"][d]),
+                     "rad/s" if d.startswith("turn") else "mm/s"])
     for a, v in s["scale"].items():
-        rows.append([f"scale.{a}", v, s["uncertainty"]["scale"][a], ""])
-    rows.append(["strafe_turn", s["strafe_turn"], s["uncertainty"]["strafe_turn"], "rad/s per mm/s"])
+        rows.append([f"scale.{a}", v, s["uncertainty"]["scale"][a], span(ci["scale"][a]), ""])
+    rows.append(["strafe_turn", s["strafe_turn"], s["uncertainty"]["strafe_turn"], span(ci["strafe_turn"]),
+                 "rad/s per mm/s"])
     for a, v in s["accel"].items():
-        rows.append([f"accel.{a}", v, "", "rad/s^2" if a == "theta" else "mm/s^2"])
-    rows = [[r[0], "missing" if r[1] is None else r[1], "" if r[2] is None else r[2], r[3]] for r in rows]
-    rep.table(["quantity", "value", "std. error", "unit"], rows, "Fitted odometry")
+        rows.append([f"accel.{a}", v, "", "", "rad/s^2" if a == "theta" else "mm/s^2"])
+    rows = [[r[0], "missing" if r[1] is None else r[1], "" if r[2] is None else r[2], r[3], r[4]] for r in rows]
+    rep.table(["quantity", "value", "std. error", "95 % interval", "unit"], rows, "Fitted odometry")
     if fit.missing:
         rep.heading("Missing")
         rep.table(["quantity", "why", "table value from"],
