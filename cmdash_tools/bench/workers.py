@@ -1,0 +1,135 @@
+"""`eval vision` on 1 and 2 (or more) workers: frames/s, the speed-up, and what a frame costs outside the core.
+
+    python -m cmdash_tools.bench.workers --frames 2000 --workers 1 2        # docs/parallel.md
+    python -m cmdash_tools.bench.workers --frames 200 --json
+
+Renders `--unique` frames once (synth field, supersample 1), trains a colour table on them, and
+builds a set of `--frames` frames out of hard links to them (the per-frame work is the same as on
+fresh frames; rendering 2,000 would take longer than the measurement). Then runs
+`evaluate_vision(..., workers=N)` end to end for each N, wall clock, and, in this process on a
+sample of frames, splits one frame's time into: PNG decoding, the core's segmentation, the core's
+detectors (robots, lines), and the JSON the command writes (per frame of detections.json). Not a
+`cmdash bench` suite: one measurement takes minutes, not the harness's fractions of a second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def build_set(root: Path, frames: int, unique: int, seed: int = 21) -> tuple[Path, Path]:
+    """(the big set, the colour-table bundle) under root."""
+    from ..cli import main as cli_main
+    from ..synth.field import render_field_set
+
+    small = root / "unique"
+    render_field_set(small, unique, seed, distortion=False, supersample=1, workers=None)
+    tables = root / "tables"
+    cli_main(["train", "colortable", str(small), "-o", str(tables), "--holdout", "0"], standalone_mode=False)
+    meta = json.loads((small / "set.json").read_text())
+    big = root / "big"
+    (big / "frames").mkdir(parents=True)
+    (big / "masks").mkdir()
+    out = []
+    for k in range(frames):
+        f = dict(meta["frames"][k % len(meta["frames"])])
+        fid = f"{k + 1:06d}"
+        os.link(small / f["image"], big / "frames" / f"{fid}.png")
+        os.link(small / f["mask"], big / "masks" / f"{fid}.png")
+        f.update(id=fid, image=f"frames/{fid}.png", mask=f"masks/{fid}.png")
+        out.append(f)
+    meta["frames"] = out
+    (big / "set.json").write_text(json.dumps(meta))
+    return big, tables
+
+
+def split_frame_time(set_path: Path, tables: Path, sample: int = 50) -> dict:
+    """Milliseconds per frame, in this process: PNG decoding, segmentation (core), detectors (core and
+    their Python wrappers), JSON of the frame's detections."""
+    from ..detect.frame import FrameSource, detect_lines, detect_robots, robot_boxes
+    from ..io.imageset import load_imageset
+
+    s = load_imageset(set_path)
+    src = FrameSource(s, tables=tables)
+    n = min(sample, len(s))
+    t = {"png_decode": 0.0, "segment": 0.0, "detect": 0.0, "json": 0.0}
+    for i in range(n):
+        t0 = time.perf_counter()
+        img = s.read_image(i)
+        t1 = time.perf_counter()
+        src._seg.process(img)
+        cm = src._seg.class_map()
+        t2 = time.perf_counter()
+        cam = s.camera(i)
+        rb = detect_robots(cm, cam, src.classes)
+        det = detect_lines(cm, cam, src.classes, occluders=robot_boxes(rb), frame=img)
+        det.update(rb)
+        t3 = time.perf_counter()
+        json.dumps({"id": s.frames[i].id, "detections": det}, indent=1)
+        t4 = time.perf_counter()
+        t["png_decode"] += t1 - t0
+        t["segment"] += t2 - t1
+        t["detect"] += t3 - t2
+        t["json"] += t4 - t3
+    return {k: round(1000 * v / n, 3) for k, v in t.items()} | {"frames": n}
+
+
+def run(frames: int, workers: list[int], unique: int, log=None) -> dict:
+    from ..evaluate.vision import evaluate_vision
+
+    log = log or (lambda m: None)
+    with tempfile.TemporaryDirectory(prefix="cmdash-bench-workers.") as tmp:
+        root = Path(tmp)
+        log(f"building a {frames}-frame set from {unique} rendered frames ...")
+        big, tables = build_set(root, frames, unique)
+        out = {"frames": frames, "unique_frames": unique, "cores": os.cpu_count(), "runs": []}
+        for w in workers:
+            log(f"eval vision, {w} worker(s) ...")
+            t0 = time.perf_counter()
+            f = evaluate_vision(big, root / f"report{w}", tables=tables, samples=2, workers=w)
+            dt = time.perf_counter() - t0
+            out["runs"].append({"workers": w, "seconds": round(dt, 2), "frames_per_s": round(frames / dt, 2),
+                                "line_stage_ms_per_frame": round(f["speed"]["line_stage_ms_per_frame"], 3)})
+        base = out["runs"][0]["seconds"]
+        for r in out["runs"]:
+            r["speedup"] = round(base / r["seconds"], 3)
+        a = (root / f"report{workers[0]}" / "detections.json").read_bytes()
+        out["same_detections"] = all((root / f"report{w}" / "detections.json").read_bytes() == a for w in workers)
+        log("splitting one frame's time ...")
+        out["ms_per_frame"] = split_frame_time(big, tables)
+        ms = out["ms_per_frame"]
+        out["outside_core_share"] = round((ms["png_decode"] + ms["json"]) /
+                                          max(1e-9, sum(ms[k] for k in ("png_decode", "segment", "detect", "json"))), 3)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m cmdash_tools.bench.workers", description=__doc__.split("\n")[0])
+    ap.add_argument("--frames", type=int, default=2000)
+    ap.add_argument("--unique", type=int, default=40, help="frames actually rendered (the set repeats them)")
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args(argv)
+    res = run(a.frames, a.workers, a.unique, log=lambda m: print(m, file=sys.stderr))
+    if a.json:
+        print(json.dumps(res))
+        return 0
+    print(f"eval vision over {res['frames']} frames ({res['unique_frames']} distinct), {res['cores']} cores:")
+    for r in res["runs"]:
+        print(f"  {r['workers']} worker(s): {r['seconds']:.1f} s, {r['frames_per_s']:.1f} frames/s, x{r['speedup']:.2f}")
+    ms = res["ms_per_frame"]
+    print(f"  one frame in one process: PNG decoding {ms['png_decode']:.2f} ms, segmentation {ms['segment']:.2f} ms, "
+          f"detectors {ms['detect']:.2f} ms, JSON {ms['json']:.2f} ms; outside the core (PNG + JSON) "
+          f"{100 * res['outside_core_share']:.0f} %")
+    print(f"  detections byte-identical across the runs: {res['same_detections']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
