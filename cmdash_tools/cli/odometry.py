@@ -11,17 +11,19 @@ from .groups import fit, synth
 @synth.command("warmup")
 @click.argument("out", type=click.Path(dir_okay=False))
 @click.option("--seed", type=int, default=0, show_default=True, help="Draws the robot's hidden errors and the noise.")
+@click.option("--case", type=click.Choice(["normal", "strong"]), default="normal", show_default=True,
+              help="strong: a strafe turn of 0.2-0.6 rad/s at full strafe, 0.3 s ramps, 3 mm sway, 5 mm camera noise.")
 @force_option
 @json_option
 @run_command
-def synth_warmup_cmd(out, seed, force, as_json):
+def synth_warmup_cmd(out, seed, case, force, as_json):
     """Simulate the warm-up runs of an ERS-7 with hidden odometry errors.
 
     Writes OUT (cmdash-warmup/1) and the hidden truth beside it (OUT.truth.json, which the fit never reads).
     """
     from ..odometry.workflow import simulate
 
-    s = simulate(out, seed, force)
+    s = simulate(out, seed, force, case=case)
     emit(s, as_json, f"wrote {s['runs']} warm-up runs ({s['samples']} truth samples) to {s['warmup']}, "
                      f"hidden truth to {s['truth']}")
 

@@ -29,16 +29,17 @@ FIT_FORMAT = "cmdash-odometry-fit/1"
 REQUIRED = [f"max_speed.{d}" for d in MAX_NAMES] + [f"scale.{a}" for a in SCALE_NAMES] + ["strafe_turn"]
 
 
-def simulate(out: str | Path, seed: int, force: bool = False) -> dict:
-    """Write a simulated warm-up to `out` and its hidden truth to OUT.truth.json; returns a summary."""
+def simulate(out: str | Path, seed: int, force: bool = False, case: str = "normal") -> dict:
+    """Write a simulated warm-up to `out` and its hidden truth to OUT.truth.json; returns a summary.
+    `case`: "normal" or "strong" (strong strafe coupling; synth.warmup.RobotTruth.draw)."""
     out = Path(out)
     tpath = truth_path_for(out)
     check_output(out, force)
     check_output(tpath, force)
-    w, truth = simulate_warmup(seed)
+    w, truth = simulate_warmup(seed, case=case)
     write_truth(tpath, truth.to_json(), force=True)
     write_warmup(out, w, force=True)
-    return {"warmup": str(out), "truth": str(tpath), "seed": int(seed), "runs": len(w.runs),
+    return {"warmup": str(out), "truth": str(tpath), "seed": int(seed), "case": case, "runs": len(w.runs),
             "samples": int(sum(len(r.truth) for r in w.runs))}
 
 
