@@ -44,6 +44,7 @@ from .errors import DataError
 
 CHUNKS_PER_WORKER = 4       # enough chunks that a slow chunk does not leave the other workers idle
 MAX_CHUNK = 64              # frames; bounds what one lost task re-does and the gather's buffer
+MIN_FRAMES_PER_WORKER = 16  # by default (every core), no more workers than one per this many frames
 
 
 def default_workers() -> int:
@@ -105,6 +106,7 @@ class FrameResults:
         self.n = int(n)
         self.init, self.args, self.work = init, tuple(args), work
         self.dask = dask
+        self.explicit = workers is not None
         self.workers = default_workers() if workers is None else int(workers)
         if self.workers < 1:
             raise ValueError("workers must be at least 1")
@@ -133,7 +135,11 @@ class FrameResults:
         return "serial" if self._parts() == 1 else f"processes {self._parts()}"
 
     def _parts(self) -> int:
-        return max(1, min(self.workers, self.n))
+        if self.explicit:
+            return max(1, min(self.workers, self.n))
+        # By default a worker is started only for every MIN_FRAMES_PER_WORKER frames: starting one costs
+        # about a second, a small set is done sooner in this process.
+        return max(1, min(self.workers, self.n // MIN_FRAMES_PER_WORKER))
 
     def __iter__(self) -> Iterator[tuple[int, Any]]:
         if self.n == 0:
@@ -201,7 +207,8 @@ def map_frames(n: int, init: Callable, args: tuple, work: Callable, workers: int
                dask: str | None = None) -> FrameResults:
     """Frame i's work(init(*args), i) for i in 0..n-1, in frame order (see the module's docstring).
 
-    workers: processes on this machine (None: every core; 1: in this process). dask: the address of a
+    workers: processes on this machine (None: every core, but no more than one per MIN_FRAMES_PER_WORKER
+    frames; 1: in this process; N: N processes, at most one per frame). dask: the address of a
     running `distributed` scheduler (e.g. tcp://10.0.0.5:8786); then `workers` is ignored and the
     cluster's workers run the chunks.
     """
