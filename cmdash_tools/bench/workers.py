@@ -15,7 +15,9 @@ detectors (robots, lines), and the JSON the command writes (per frame of detecti
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import subprocess
 import os
 import sys
 import tempfile
@@ -31,7 +33,8 @@ def build_set(root: Path, frames: int, unique: int, seed: int = 21) -> tuple[Pat
     small = root / "unique"
     render_field_set(small, unique, seed, distortion=False, supersample=1, workers=None)
     tables = root / "tables"
-    cli_main(["train", "colortable", str(small), "-o", str(tables), "--holdout", "0"], standalone_mode=False)
+    with contextlib.redirect_stdout(sys.stderr):      # the trainer's summary is a log here, not the result
+        cli_main(["train", "colortable", str(small), "-o", str(tables), "--holdout", "0"], standalone_mode=False)
     meta = json.loads((small / "set.json").read_text())
     big = root / "big"
     (big / "frames").mkdir(parents=True)
@@ -101,6 +104,11 @@ def run(frames: int, workers: list[int], unique: int, log=None) -> dict:
             r["speedup"] = round(base / r["seconds"], 3)
         a = (root / f"report{workers[0]}" / "detections.json").read_bytes()
         out["same_detections"] = all((root / f"report{w}" / "detections.json").read_bytes() == a for w in workers)
+        # What one worker process costs before its first frame: a fresh interpreter importing what it runs.
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import cmdash_tools.evaluate.vision, cmdash_tools.detect.frame"],
+                       check=True)
+        out["worker_start_s"] = round(time.perf_counter() - t0, 2)
         log("splitting one frame's time ...")
         out["ms_per_frame"] = split_frame_time(big, tables)
         ms = out["ms_per_frame"]
@@ -127,6 +135,7 @@ def main(argv=None) -> int:
     print(f"  one frame in one process: PNG decoding {ms['png_decode']:.2f} ms, segmentation {ms['segment']:.2f} ms, "
           f"detectors {ms['detect']:.2f} ms, JSON {ms['json']:.2f} ms; outside the core (PNG + JSON) "
           f"{100 * res['outside_core_share']:.0f} %")
+    print(f"  a worker process takes {res['worker_start_s']:.1f} s to start (spawn and imports) before its first frame")
     print(f"  detections byte-identical across the runs: {res['same_detections']}")
     return 0
 
