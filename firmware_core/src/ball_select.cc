@@ -1,0 +1,93 @@
+#include "cmdash/ball_select.h"
+
+namespace cmdash {
+
+const char* select_branch_name(SelectBranch b) {
+  switch (b) {
+    case SelectBranch::None: return "none";
+    case SelectBranch::Possession: return "possession";
+    case SelectBranch::SeenRecently: return "seen_recently";
+    case SelectBranch::Kick: return "kick";
+    case SelectBranch::KickFailed: return "kick_failed";
+    case SelectBranch::GameManager: return "game_manager";
+    case SelectBranch::OwnRecent: return "own_recent";
+    case SelectBranch::Teammate: return "teammate";
+    case SelectBranch::OwnStale: return "own_stale";
+  }
+  return "unknown";
+}
+
+namespace {
+
+// The most certain own filter of `source` (any source when `any`), optionally only those updated
+// since `since`; -1 when none.
+int most_certain(const BallTracker& tr, BallSource source, bool any, double since) {
+  int best = -1;
+  double best_s = 0;
+  for (int i = 0; i < tr.n; ++i) {
+    const BallHypothesis& h = tr.hyp[i];
+    if (!any && h.source != source) continue;
+    if (h.t_updated < since) continue;
+    const double s = ball_sigma_geo(h.g);
+    if (best < 0 || s < best_s) {
+      best = i;
+      best_s = s;
+    }
+  }
+  return best;
+}
+
+Selection pick(SelectBranch b, int i, bool mate = false) {
+  Selection s;
+  if (i >= 0) {
+    s.branch = b;
+    s.index = i;
+    s.teammate = mate;
+  }
+  return s;
+}
+
+}  // namespace
+
+Selection select_ball(const BallTracker& tr, Role own_role, const SelectParams& p) {
+  const double none = -1e300;
+  int i = most_certain(tr, BallSource::Possession, false, none);
+  if (i >= 0 && tr.hyp[i].noise == NoiseState::Possession) return pick(SelectBranch::Possession, i);
+  if (tr.t - tr.last_seen <= p.seen_recent) {
+    i = most_certain(tr, BallSource::Vision, false, tr.t - p.seen_recent);
+    if (i >= 0) return pick(SelectBranch::SeenRecently, i);
+  }
+  i = most_certain(tr, BallSource::Kick, false, none);
+  if (i >= 0) return pick(SelectBranch::Kick, i);
+  i = most_certain(tr, BallSource::KickFailed, false, none);
+  if (i >= 0) return pick(SelectBranch::KickFailed, i);
+  i = most_certain(tr, BallSource::GameManager, false, none);
+  if (i >= 0) return pick(SelectBranch::GameManager, i);
+  if (tr.t - tr.last_seen <= p.own_trust) {
+    i = most_certain(tr, BallSource::Vision, true, none);
+    if (i >= 0) return pick(SelectBranch::OwnRecent, i);
+  }
+  int best = -1, best_rank = 0;
+  double best_s = 0;
+  const int own = static_cast<int>(own_role);
+  for (int k = 0; k < tr.n_mates; ++k) {
+    const BallHypothesis& h = tr.mates[k];
+    if (h.age > p.teammate_max_age || h.contradicted > p.contradicted_max) continue;
+    const int r = p.rank[own][static_cast<int>(h.role)];
+    const double s = ball_sigma_geo(h.g);
+    if (best < 0 || r < best_rank || (r == best_rank && s < best_s)) {
+      best = k;
+      best_rank = r;
+      best_s = s;
+    }
+  }
+  if (best >= 0) return pick(SelectBranch::Teammate, best, true);
+  return pick(SelectBranch::OwnStale, most_certain(tr, BallSource::Vision, true, none));
+}
+
+const BallHypothesis* selected(const BallTracker& tr, const Selection& s) {
+  if (s.index < 0) return nullptr;
+  return s.teammate ? &tr.mates[s.index] : &tr.hyp[s.index];
+}
+
+}  // namespace cmdash

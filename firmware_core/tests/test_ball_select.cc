@@ -1,0 +1,146 @@
+// Every branch of the CMDash'05 report's Table 4 (ball_select.h), in its order.
+#include <gtest/gtest.h>
+
+#include "cmdash/ball_select.h"
+
+using cmdash::BallReading;
+using cmdash::BallSource;
+using cmdash::BallTracker;
+using cmdash::NoiseState;
+using cmdash::Role;
+using cmdash::SelectBranch;
+using cmdash::SelectParams;
+
+namespace {
+
+BallReading reading(double x, double y, double sigma, BallSource s = BallSource::Vision) {
+  BallReading r;
+  r.z[0] = x;
+  r.z[1] = y;
+  r.R[0][0] = r.R[1][1] = sigma * sigma;
+  r.source = s;
+  return r;
+}
+
+void mate(BallTracker& tr, int player, Role role, double x, double sigma, double age = 0.2) {
+  const double z[2] = {x, 0}, C[2][2] = {{sigma * sigma, 0}, {0, sigma * sigma}};
+  tr.add_teammate(player, role, true, z, C, age);
+}
+
+SelectBranch branch(const BallTracker& tr, Role role = Role::Attacker) {
+  return cmdash::select_ball(tr, role, SelectParams{}).branch;
+}
+
+}  // namespace
+
+TEST(Table4, NothingToActOn) {
+  BallTracker tr;
+  const auto s = cmdash::select_ball(tr, Role::Attacker, SelectParams{});
+  EXPECT_EQ(s.branch, SelectBranch::None);
+  EXPECT_EQ(cmdash::selected(tr, s), nullptr);
+}
+
+TEST(Table4, PossessionComesFirst) {
+  BallTracker tr;
+  tr.t = 10;
+  tr.update(reading(500, 0, 30.0));  // seen just now
+  tr.update(reading(110, 0, 30.0, BallSource::Possession));
+  EXPECT_EQ(branch(tr), SelectBranch::Possession);
+  // A possession filter the robot no longer believes in (noise state not 2) is not chosen this way.
+  tr.hyp[1].noise = NoiseState::OutOfView;
+  EXPECT_EQ(branch(tr), SelectBranch::SeenRecently);
+}
+
+TEST(Table4, SeenRecentlyPicksTheMostCertainRecentVisionFilter) {
+  BallTracker tr;
+  tr.t = 10;
+  tr.update(reading(500, 0, 30.0));
+  tr.update(reading(500, 0, 30.0));   // tracked: more certain
+  tr.update(reading(2500, 0, 200.0)); // a false ball seen once, this frame
+  const auto s = cmdash::select_ball(tr, Role::Attacker, SelectParams{});
+  EXPECT_EQ(s.branch, SelectBranch::SeenRecently);
+  EXPECT_EQ(s.index, 0);
+  // Seen more than seen_recent ago: not this branch.
+  tr.t = 10 + SelectParams{}.seen_recent + 0.01;
+  EXPECT_EQ(branch(tr), SelectBranch::OwnRecent);
+}
+
+TEST(Table4, KickThenKickFailedThenTeammate) {
+  BallTracker tr;
+  tr.t = 10;
+  mate(tr, 1, Role::Defender, 0, 50.0);
+  const double pose[3] = {0, 0, 0}, d[2] = {1800, 0}, C[2][2] = {{90000, 0}, {0, 40000}};
+  tr.kick(pose, d, C);
+  tr.t = 11;
+  EXPECT_EQ(branch(tr), SelectBranch::Kick);
+  tr.n = 1;
+  tr.hyp[0] = tr.hyp[1];  // the kick hypothesis deleted
+  ASSERT_EQ(tr.hyp[0].source, BallSource::KickFailed);
+  EXPECT_EQ(branch(tr), SelectBranch::KickFailed);
+  tr.n = 0;
+  EXPECT_EQ(branch(tr), SelectBranch::Teammate);
+}
+
+TEST(Table4, AVisionSightingBeatsAKickHypothesis) {
+  BallTracker tr;
+  tr.t = 10;
+  const double pose[3] = {0, 0, 0}, d[2] = {1800, 0}, C[2][2] = {{90000, 0}, {0, 40000}};
+  tr.kick(pose, d, C);
+  tr.update(reading(-2000, 0, 40.0));
+  EXPECT_EQ(branch(tr), SelectBranch::SeenRecently);
+}
+
+TEST(Table4, GameManagerPlacementWhileNotSeen) {
+  BallTracker tr;
+  tr.t = 10;
+  mate(tr, 1, Role::Defender, 0, 50.0);
+  tr.game_manager(0, 0);
+  EXPECT_EQ(branch(tr), SelectBranch::GameManager);
+}
+
+TEST(Table4, OwnRecentWithinOwnTrustElseTeammateElseOwnStale) {
+  const SelectParams p;
+  BallTracker tr;
+  tr.t = 10;
+  tr.update(reading(500, 0, 30.0));
+  tr.begin_teammates();
+  mate(tr, 1, Role::Defender, 1500, 20.0);
+  tr.t = 10 + p.own_trust - 0.01;  // not seen recently, but within own_trust: the own filter
+  EXPECT_EQ(branch(tr), SelectBranch::OwnRecent);
+  tr.t = 10 + p.own_trust + 0.01;  // longer: a teammate's fresh report
+  EXPECT_EQ(branch(tr), SelectBranch::Teammate);
+  tr.n_mates = 0;                  // no teammate: the own filter after all
+  EXPECT_EQ(branch(tr), SelectBranch::OwnStale);
+}
+
+TEST(Table4, TeammateRankedByTheRobotsRole) {
+  BallTracker tr;
+  tr.t = 10;
+  mate(tr, 1, Role::Attacker, 1000, 20.0);   // most certain
+  mate(tr, 2, Role::Defender, -1000, 200.0);
+  mate(tr, 3, Role::Supporter, 0, 100.0);
+  auto pick = [&](Role own) {
+    const auto s = cmdash::select_ball(tr, own, SelectParams{});
+    EXPECT_EQ(s.branch, SelectBranch::Teammate);
+    return tr.mates[s.index].player;
+  };
+  EXPECT_EQ(pick(Role::Goalie), 2);     // a goalie prefers its defender, even a less certain one
+  EXPECT_EQ(pick(Role::Attacker), 3);   // an attacker its supporter
+  EXPECT_EQ(pick(Role::Supporter), 1);
+  EXPECT_EQ(pick(Role::Unknown), 1);    // no preference: the most certain
+}
+
+TEST(Table4, StaleOrContradictedTeammatesAreSkipped) {
+  const SelectParams p;
+  BallTracker tr;
+  tr.t = 10;
+  mate(tr, 2, Role::Defender, -1000, 20.0, p.teammate_max_age + 0.1);  // too old
+  mate(tr, 3, Role::Supporter, 0, 20.0);
+  mate(tr, 4, Role::Attacker, 500, 500.0);
+  tr.mates[1].contradicted = p.contradicted_max + 0.01;  // our camera saw nothing there
+  const auto s = cmdash::select_ball(tr, Role::Goalie, p);
+  EXPECT_EQ(s.branch, SelectBranch::Teammate);
+  EXPECT_EQ(tr.mates[s.index].player, 4);
+  tr.n_mates = 2;
+  EXPECT_EQ(branch(tr, Role::Goalie), SelectBranch::None);
+}
