@@ -99,7 +99,7 @@ def eval_worldmodel_cmd(scenario, out, tables, force, as_json):
 @synth.command("kicks")
 @click.argument("out", type=click.Path(dir_okay=False))
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--trials", "per_kick", type=click.IntRange(3, 10000), default=40, show_default=True, help="Trials per kick.")
+@click.option("--trials", "per_kick", type=click.IntRange(3, 10000), default=200, show_default=True, help="Trials per kick.")
 @force_option
 @json_option
 @run_command

@@ -117,7 +117,7 @@ TRUE_KICKS = {"forward": ([1800.0, 0.0], [300.0, 200.0, 0.1]), "left": ([600.0, 
               "head": ([1200.0, -300.0], [250.0, 120.0, 0.4])}
 
 
-def simulate_trials(seed: int, per_kick: int = 40, measure_sigma: float = 10.0) -> tuple[list[dict], dict]:
+def simulate_trials(seed: int, per_kick: int = 200, measure_sigma: float = 10.0) -> tuple[list[dict], dict]:
     """Simulated trials of three kicks with a hidden table drawn around TRUE_KICKS (returned as truth).
     The overhead camera measures each ball position with `measure_sigma` (mm)."""
     rng = np.random.default_rng(seed)

@@ -22,6 +22,10 @@ CAMERA_HEIGHT = 240.0     # the head camera above the carpet, standing
 CAMERA_X = 60.0           # ahead of the body centre
 CHIN_X = 110.0            # the ball under the chin, robot frame
 FIELD_X, FIELD_Y = 2700.0, 1800.0   # half the field of play (line centres)
+_L, _W, _H = ROBOT_BOX
+_BOX_XY = np.array([[dx, dy] for dx in (-_L / 2, _L / 2) for dy in (-_W / 2, _W / 2) for _ in (0, 1)])
+_BOX_Z = np.array([0.0, _H] * 4)
+_LOS_S = np.linspace(0.05, 0.97, 24)   # where the line of sight is tested (the ends are the camera and the target)
 
 
 def rot(a: float) -> np.ndarray:
@@ -105,17 +109,17 @@ class World:
         return camera_pose(CAMERA_HEIGHT, tilt, pan, x=CAMERA_X)
 
     def _blocked(self, pose, T, target_field: np.ndarray, target_z: float, skip: Body | None = None) -> bool:
+        """Whether a robot body (a vertical cylinder) cuts the line of sight from the camera to the target."""
+        bodies = [b for b in self.bodies if b is not skip]
+        if not bodies:
+            return False
         cam_f = to_field(pose, T[:2, 3])
         a = np.array([cam_f[0], cam_f[1], T[2, 3]])
         b = np.array([target_field[0], target_field[1], target_z])
-        for body in self.bodies:
-            if body is skip:
-                continue
-            for s in np.linspace(0.05, 0.97, 24):
-                p = a + s * (b - a)
-                if p[2] < ROBOT_HEIGHT and math.hypot(p[0] - body.pose[0], p[1] - body.pose[1]) < ROBOT_RADIUS:
-                    return True
-        return False
+        p = a + _LOS_S[:, None] * (b - a)                      # (S, 3) points along the line of sight
+        c = np.array([body.pose[:2] for body in bodies])       # (B, 2)
+        d = np.hypot(p[None, :, 0] - c[:, None, 0], p[None, :, 1] - c[:, None, 1])
+        return bool(np.any((d < ROBOT_RADIUS) & (p[None, :, 2] < ROBOT_HEIGHT)))
 
     def _ball_image(self, T, rb: np.ndarray):
         cam = self.cam.with_pose(T)
@@ -168,29 +172,24 @@ class World:
         return {"image": [img[0], img[1]], "radius_px": img[2], "robot": [float(g[0][0]), float(g[0][1])]}
 
     def _robot_percept(self, pose_true, T, body: Body) -> dict | None:
-        L, W, H = ROBOT_BOX
-        corners = []
-        for dx in (-L / 2, L / 2):
-            for dy in (-W / 2, W / 2):
-                for z in (0.0, H):
-                    f = to_field(body.pose, [dx, dy])
-                    r = to_robot(pose_true, f)
-                    corners.append([r[0], r[1], z])
-        cam = self.cam.with_pose(T)
-        uv, front = cam.project(np.array(corners))
-        if not front.all():
-            return None
+        """A robot detector's output for `body`: its box's image bounds, team and ground point."""
         centre = to_robot(pose_true, body.pose[:2])
+        if abs(math.atan2(centre[1], centre[0]) - math.atan2(T[1, 2], T[0, 2])) > 1.2 and np.hypot(*centre) > 400:
+            return None   # far outside the camera's 57 deg: skip the projection
+        H = ROBOT_BOX[2]
+        cam = self.cam.with_pose(T)
         cuv, cf = cam.project(np.array([[centre[0], centre[1], H / 2]]))
         if not cf[0] or not (0 <= cuv[0][0] < cam.width and 0 <= cuv[0][1] < cam.height):
             return None
-        if self._blocked(pose_true, T, body.pose[:2], H / 2, skip=body):
+        R = rot(body.pose[2] - pose_true[2])
+        xy = _BOX_XY @ R.T + centre
+        uv, front = cam.project(np.column_stack([xy, _BOX_Z]))
+        if not front.all() or self._blocked(pose_true, T, body.pose[:2], H / 2, skip=body):
             return None
         u0, v0 = np.clip(uv.min(0), 0, [cam.width - 1, cam.height - 1])
         u1, v1 = np.clip(uv.max(0), 0, [cam.width - 1, cam.height - 1])
-        d = float(np.hypot(*centre))
         return {"bbox": [float(np.floor(u0)), float(np.floor(v0)), float(np.ceil(u1)), float(np.ceil(v1))],
-                "team": body.team, "distance": d, "robot": [float(centre[0]), float(centre[1])]}
+                "team": body.team, "distance": float(np.hypot(*centre)), "robot": [float(centre[0]), float(centre[1])]}
 
     # -- teammates --
     def teammate_message(self, m: Teammate, t: float) -> dict:

@@ -57,7 +57,7 @@ def _robots(det: dict, team: str) -> np.ndarray:
 
 def _mates(step: dict) -> tuple[np.ndarray, np.ndarray]:
     rows, opp = [], []
-    for m in step["teammates"]:
+    for m in step.get("teammates") or []:
         b = m["ball"]
         role = ROLES.index(m["role"])
         if b is None:
@@ -90,11 +90,12 @@ def track(sc: Scenario, tables: str | Path | None = None, params: dict | None = 
         det = s["detections"]
         ball = det.get("ball")
         mates, mopp = _mates(s)
-        rep = s["game"].get("ball_replaced_at")
-        wm.step(s["t"], np.ascontiguousarray(s["pose"]), None if s["pose_cov"] is None else np.ascontiguousarray(s["pose_cov"]),
-                intr, np.ascontiguousarray(s["camera_pose"]), None if ball is None else np.ascontiguousarray(ball["robot"]),
-                _robots(det, team), s["possession"], names.index(s["kick"]) if s.get("kick") else -1,
-                None if rep is None else np.ascontiguousarray(rep), mates, mopp)
+        rep = (s.get("game") or {}).get("ball_replaced_at")
+        pc = s.get("pose_cov")
+        wm.step(s["t"], np.ascontiguousarray(s["pose"], float), None if pc is None else np.ascontiguousarray(pc, float),
+                intr, np.ascontiguousarray(s["camera_pose"], float), None if ball is None else np.ascontiguousarray(ball["robot"], float),
+                _robots(det, team), bool(s.get("possession", False)), names.index(s["kick"]) if s.get("kick") else -1,
+                None if rep is None else np.ascontiguousarray(rep, float), mates, mopp)
         sel = wm.selection()
         h = sel.get("hypothesis")
         chosen = None

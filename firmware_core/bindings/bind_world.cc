@@ -164,7 +164,7 @@ void bind_world(nb::module_& m) {
         return nb::make_tuple(matrix(g.x, 1, 4, 4)[0], matrix(&g.P[0][0], 4, 4, 4), m2);
       },
       nb::arg("state"), nb::arg("cov"), nb::arg("dt"), nb::arg("friction"), nb::arg("q_pos"), nb::arg("q_vel"),
-      nb::arg("z") = nb::none(), nb::arg("R") = nb::none(),
+      nb::arg("z").none() = nb::none(), nb::arg("R").none() = nb::none(),
       "One ball filter propagation (and update with z, R when given): (state, cov, squared Mahalanobis or -1).");
 
   nb::class_<cmdash::WorldModel>(m, "WorldModel",
@@ -188,7 +188,7 @@ void bind_world(nb::module_& m) {
              fill_kicks(*self, kicks);
              self->configure();
            },
-           nb::arg("kicks") = nb::none(), nb::arg("role") = "attacker", nb::arg("params") = nb::dict(),
+           nb::arg("kicks").none() = nb::none(), nb::arg("role") = "attacker", nb::arg("params") = nb::dict(),
            "kicks: (N, 6) rows [dx, dy, cxx, cxy, cyy, trials] in kick-index order; params: name -> value.")
       .def_prop_ro("params",
                    [](cmdash::WorldModel& w) {
@@ -270,8 +270,8 @@ void bind_world(nb::module_& m) {
             }
             if (!w.step(in)) throw std::invalid_argument("time went backwards");
           },
-          nb::arg("t"), nb::arg("pose"), nb::arg("pose_cov"), nb::arg("intrinsics"), nb::arg("T_robot_camera"),
-          nb::arg("ball"), nb::arg("robots"), nb::arg("possession"), nb::arg("kick"), nb::arg("replaced"),
+          nb::arg("t"), nb::arg("pose"), nb::arg("pose_cov").none(), nb::arg("intrinsics"), nb::arg("T_robot_camera"),
+          nb::arg("ball").none(), nb::arg("robots"), nb::arg("possession"), nb::arg("kick"), nb::arg("replaced").none(),
           nb::arg("teammates"), nb::arg("teammate_opponents"),
           "One frame (units: s, mm, rad; pose field frame, ball and robots robot frame).")
       .def("hypotheses",

@@ -47,6 +47,25 @@ Selection pick(SelectBranch b, int i, bool mate = false) {
   return s;
 }
 
+// A usable teammate slot (fresh, not contradicted) that sees the same ball as own filter i (M <= gate)
+// more certainly: the same ball, better seen now than the robot's own memory of it. -1 when none.
+int confirming_teammate(const BallTracker& tr, int i, const SelectParams& p) {
+  int best = -1;
+  double best_s = ball_sigma_geo(tr.hyp[i].g);
+  for (int k = 0; k < tr.n_mates; ++k) {
+    const BallHypothesis& h = tr.mates[k];
+    if (h.age > p.teammate_max_age || h.contradicted > p.contradicted_max) continue;
+    double C[2][2] = {{h.g.P[0][0], h.g.P[0][1]}, {h.g.P[1][0], h.g.P[1][1]}};
+    if (ball_mahalanobis2(tr.hyp[i].g, h.g.x, C) > tr.params.gate * tr.params.gate) continue;
+    const double s = ball_sigma_geo(h.g);
+    if (s < best_s) {
+      best = k;
+      best_s = s;
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 Selection select_ball(const BallTracker& tr, Role own_role, const SelectParams& p) {
@@ -65,7 +84,10 @@ Selection select_ball(const BallTracker& tr, Role own_role, const SelectParams& 
   if (i >= 0) return pick(SelectBranch::GameManager, i);
   if (tr.t - tr.last_seen <= p.own_trust) {
     i = most_certain(tr, BallSource::Vision, true, none);
-    if (i >= 0) return pick(SelectBranch::OwnRecent, i);
+    if (i >= 0) {
+      const int k = confirming_teammate(tr, i, p);
+      return k >= 0 ? pick(SelectBranch::Teammate, k, true) : pick(SelectBranch::OwnRecent, i);
+    }
   }
   int best = -1, best_rank = 0;
   double best_s = 0;
@@ -82,7 +104,8 @@ Selection select_ball(const BallTracker& tr, Role own_role, const SelectParams& 
     }
   }
   if (best >= 0) return pick(SelectBranch::Teammate, best, true);
-  return pick(SelectBranch::OwnStale, most_certain(tr, BallSource::Vision, true, none));
+  i = most_certain(tr, BallSource::Vision, true, none);
+  return pick(SelectBranch::OwnStale, i);
 }
 
 const BallHypothesis* selected(const BallTracker& tr, const Selection& s) {

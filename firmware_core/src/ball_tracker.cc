@@ -187,10 +187,11 @@ void BallTracker::game_manager(double x, double y) {
   add(BallSource::GameManager, ball_at(x, y, params.replace_sigma, 0.0));
 }
 
-void BallTracker::begin_teammates() {
+void BallTracker::begin_teammates(double dt) {
   for (int i = 0; i < n_mates; ++i) prev_mates_[i] = mates[i];
   n_prev_mates_ = n_mates;
   n_mates = 0;
+  mate_dt_ = dt > 0 ? dt : 0.0;
 }
 
 void BallTracker::add_teammate(int player, Role role, bool has_ball, const double z[2], const double C[2][2],
@@ -199,23 +200,48 @@ void BallTracker::add_teammate(int player, Role role, bool has_ball, const doubl
   BallHypothesis& h = mates[n_mates];
   h = BallHypothesis{};
   // An older report is less certain: the ball may have moved since, as an own filter out of view would.
-  double Ca[2][2] = {{C[0][0] + params.q_pos[2] * age, C[0][1]}, {C[1][0], C[1][1] + params.q_pos[2] * age}};
-  h.g = ball_at(z[0], z[1], Ca, params.new_vel_sigma);
+  const double Ca[2][2] = {{C[0][0] + params.q_pos[2] * age, C[0][1]}, {C[1][0], C[1][1] + params.q_pos[2] * age}};
+  const double t_seen = t - age;
+  const BallHypothesis* o = nullptr;
+  for (int i = 0; i < n_prev_mates_; ++i)
+    if (prev_mates_[i].player == player) o = &prev_mates_[i];
   h.source = BallSource::Teammate;
   h.player = player;
   h.role = role;
-  h.age = age;
-  h.t_created = h.t_updated = t - age;
   h.noise = NoiseState::OutOfView;
-  for (int i = 0; i < n_prev_mates_; ++i) {
-    const BallHypothesis& o = prev_mates_[i];
-    if (o.player != player) continue;
-    h.id = o.id;
-    // The same place again keeps its contradiction; a report elsewhere is new information.
-    if (ball_mahalanobis2(o.g, z, Ca) <= params.contradict_reset_gate * params.contradict_reset_gate)
-      h.contradicted = o.contradicted;
+  if (o != nullptr) {
+    // The teammate's slot is a filter of its own, fed by its reports: a new sighting (a later t_seen)
+    // is a reading; a message repeating the last sighting only ages it.
+    h.id = o->id;
+    h.g = o->g;
+    h.t_created = o->t_created;
+    h.t_updated = o->t_updated;
+    h.updates = o->updates;
+    ball_propagate(&h.g, mate_dt_, params.friction, params.q_pos[0], params.q_vel[0]);
+    const bool same_place =
+        ball_mahalanobis2(h.g, z, Ca) <= params.contradict_reset_gate * params.contradict_reset_gate;
+    if (t_seen > o->t_updated + 1e-9 || !same_place) {
+      if (same_place) {
+        ball_update(&h.g, z, Ca);
+        ++h.updates;
+      } else {
+        h.g = ball_at(z[0], z[1], Ca, params.new_vel_sigma);  // elsewhere: news, a fresh start
+        h.t_created = t_seen;
+        h.updates = 1;
+      }
+      h.t_updated = t_seen;
+    }
+    // The contradiction holds while the teammate reports about the same place (its noise moves the
+    // report a little); a report that moved farther than a ball's width times a few is a new claim.
+    const double moved = std::hypot(z[0] - o->g.x[0], z[1] - o->g.x[1]);
+    h.contradicted = moved > params.contradict_reset_mm ? 0.0 : o->contradicted;
+  } else {
+    h.id = next_id++;
+    h.g = ball_at(z[0], z[1], Ca, params.new_vel_sigma);
+    h.t_created = h.t_updated = t_seen;
+    h.updates = 1;
   }
-  if (h.id == 0) h.id = next_id++;
+  h.age = t - h.t_updated;
   ++n_mates;
 }
 

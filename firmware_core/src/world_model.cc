@@ -79,7 +79,7 @@ bool WorldModel::step(const WorldInput& in) {
   // Table 2.
   for (int k = 0; k < n_readings; ++k) tracker.update(readings[k]);
   // Teammates, kept apart.
-  tracker.begin_teammates();
+  tracker.begin_teammates(dt);
   const int nm = in.n_mates < kMaxTeammates ? in.n_mates : kMaxTeammates;
   for (int k = 0; k < nm; ++k) {
     const TeammateMessage& m = in.mates[k];

@@ -103,7 +103,7 @@ TEST(Table4, OwnRecentWithinOwnTrustElseTeammateElseOwnStale) {
   BallTracker tr;
   tr.t = 10;
   tr.update(reading(500, 0, 30.0));
-  tr.begin_teammates();
+  tr.begin_teammates(0.1);
   mate(tr, 1, Role::Defender, 1500, 20.0);
   tr.t = 10 + p.own_trust - 0.01;  // not seen recently, but within own_trust: the own filter
   EXPECT_EQ(branch(tr), SelectBranch::OwnRecent);
@@ -143,4 +143,20 @@ TEST(Table4, StaleOrContradictedTeammatesAreSkipped) {
   EXPECT_EQ(tr.mates[s.index].player, 4);
   tr.n_mates = 2;
   EXPECT_EQ(branch(tr, Role::Goalie), SelectBranch::None);
+}
+
+TEST(Table4, OwnRecentHandsOverToATeammateSeeingTheSameBallMoreCertainly) {
+  BallTracker tr;
+  tr.t = 10;
+  tr.update(reading(500, 0, 150.0));
+  tr.t = 12;  // not seen for 2 s: own_recent
+  tr.begin_teammates(0.1);
+  mate(tr, 1, Role::Defender, 3000, 20.0);   // elsewhere: not the same ball
+  EXPECT_EQ(branch(tr), SelectBranch::OwnRecent);
+  mate(tr, 2, Role::Defender, 560, 20.0);    // the same ball, seen better
+  const auto s = cmdash::select_ball(tr, Role::Attacker, SelectParams{});
+  EXPECT_EQ(s.branch, SelectBranch::Teammate);
+  EXPECT_EQ(tr.mates[s.index].player, 2);
+  tr.mates[1].contradicted = 1.0;            // ... unless our camera contradicts it
+  EXPECT_EQ(branch(tr), SelectBranch::OwnRecent);
 }

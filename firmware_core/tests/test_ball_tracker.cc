@@ -286,7 +286,7 @@ TEST(Sources, TeammatesAreKeptApartFromOwnFilters) {
   Scene sc;
   BallTracker tr;
   tr.update(reading(1000, 0, 50.0));
-  tr.begin_teammates();
+  tr.begin_teammates(0.1);
   const double z[2] = {1010, 0}, C[2][2] = {{2500, 0}, {0, 2500}};
   tr.add_teammate(3, cmdash::Role::Defender, true, z, C, 0.5);
   tr.add_teammate(4, cmdash::Role::Supporter, false, z, C, 0.5);  // no estimate: no slot
@@ -305,28 +305,56 @@ TEST(Sources, ATeammateReportTheCameraSeesEmptyIsContradictedUntilItMoves) {
   const double C[2][2] = {{2500, 0}, {0, 2500}};
   const double here[2] = {1500, 0}, there[2] = {-1500, 0};
   for (int i = 0; i < 3; ++i) {
-    tr.begin_teammates();
+    tr.begin_teammates(0.1);
     tr.add_teammate(2, cmdash::Role::Defender, true, here, C, 0.1);
     tr.end_teammates(nullptr, 0, sc.view(), 0.1);
   }
   EXPECT_NEAR(tr.mates[0].contradicted, 0.3, 1e-9);
   EXPECT_EQ(tr.mates[0].noise, NoiseState::InViewUnseen);
   // Seeing a ball there clears it.
-  tr.begin_teammates();
+  tr.begin_teammates(0.1);
   tr.add_teammate(2, cmdash::Role::Defender, true, here, C, 0.1);
   const BallReading r = reading(1500, 20, 40.0);
   tr.end_teammates(&r, 1, sc.view(), 0.1);
   EXPECT_EQ(tr.mates[0].contradicted, 0.0);
   // A report elsewhere (out of view) is news: contradiction reset.
   for (int i = 0; i < 2; ++i) {
-    tr.begin_teammates();
+    tr.begin_teammates(0.1);
     tr.add_teammate(2, cmdash::Role::Defender, true, here, C, 0.1);
     tr.end_teammates(nullptr, 0, sc.view(), 0.1);
   }
   EXPECT_GT(tr.mates[0].contradicted, 0.0);
-  tr.begin_teammates();
+  tr.begin_teammates(0.1);
   tr.add_teammate(2, cmdash::Role::Defender, true, there, C, 0.1);
   tr.end_teammates(nullptr, 0, sc.view(), 0.1);
   EXPECT_EQ(tr.mates[0].contradicted, 0.0);
   EXPECT_EQ(tr.mates[0].noise, NoiseState::OutOfView);
+}
+
+TEST(Sources, ATeammatesNewSightingsAreFilteredRepeatsOnlyAge) {
+  Scene sc;
+  BallTracker tr;
+  const double C[2][2] = {{10000, 0}, {0, 10000}};
+  double z[2] = {-1500, 0};
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Defender, true, z, C, 0.0);
+  tr.end_teammates(nullptr, 0, sc.view(), 0.1);
+  const double p0 = tr.mates[0].g.P[0][0];
+  // A second sighting 0.1 s later, 60 mm off: averaged in, the slot more certain than one report.
+  tr.t = 0.1;
+  z[0] = -1440;
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Defender, true, z, C, 0.0);
+  tr.end_teammates(nullptr, 0, sc.view(), 0.1);
+  EXPECT_EQ(tr.mates[0].updates, 2);
+  EXPECT_GT(tr.mates[0].g.x[0], -1500);
+  EXPECT_LT(tr.mates[0].g.x[0], -1440);
+  EXPECT_LT(tr.mates[0].g.P[0][0], p0);
+  // The same sighting repeated (its age grown by the step): no update, the slot only ages.
+  tr.t = 0.2;
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Defender, true, z, C, 0.1);
+  tr.end_teammates(nullptr, 0, sc.view(), 0.1);
+  EXPECT_EQ(tr.mates[0].updates, 2);
+  EXPECT_NEAR(tr.mates[0].age, 0.1, 1e-9);
 }

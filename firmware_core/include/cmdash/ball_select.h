@@ -7,7 +7,8 @@
 //   3 Kick           a kick hypothesis exists (Figure 6: kick first ...
 //   4 KickFailed     ... then kick failed ...
 //   5 GameManager    the ball was put back in play and not seen since.
-//   6 OwnRecent      the ball was seen within `own_trust` s: the most certain own filter.
+//   6 OwnRecent      the ball was seen within `own_trust` s: the most certain own filter, unless a
+//                    usable teammate sees the same ball (M <= gate) more certainly: then that teammate.
 //   7 Teammate       ... then the teammate: of the reports not older than `teammate_max_age` and
 //                    not contradicted by the robot's own camera for more than `contradicted_max` s,
 //                    the best ranked by the robot's role (a goalie prefers its defender), ties by

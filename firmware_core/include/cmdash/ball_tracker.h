@@ -46,7 +46,8 @@ struct BallTrackerParams {
   double kick_failed_sigma = 150.0;  // mm, the kick-failed hypothesis near the head
   double kick_clear_radius = 400.0;  // mm, own filters this near the chin at a kick were the kicked ball
   double replace_sigma = 150.0;      // mm, where the game manager puts the ball back
-  double contradict_reset_gate = 3.0;  // a teammate report this far (Mahalanobis) from its last one is news
+  double contradict_reset_gate = 3.0;  // a teammate report this far (Mahalanobis) from its slot restarts the slot
+  double contradict_reset_mm = 500.0;  // ... and one this far (mm) from it clears the slot's contradiction
 };
 
 struct BallHypothesis {
@@ -108,15 +109,18 @@ class BallTracker {
   void kick(const double pose[3], const double disp[2], const double disp_cov[2][2]);
   // The game manager put the ball back at (x, y): there is one ball, so every own filter is replaced.
   void game_manager(double x, double y);
-  // This frame's teammate reports replace the slots (a slot keeps its contradiction time while the
-  // same teammate reports the same place). `has_ball` false: the teammate has no estimate.
-  void begin_teammates();
+  // This frame's teammate reports (dt: s since the last frame). Each teammate's slot is a filter fed
+  // by its reports: a new sighting (age says when) updates it, a repeated one only ages it, a report
+  // outside the gate restarts it; a slot keeps its contradiction time while the teammate reports the
+  // same place. `has_ball` false (or no message): the slot goes.
+  void begin_teammates(double dt);
   void add_teammate(int player, Role role, bool has_ball, const double z[2], const double C[2][2], double age);
   void end_teammates(const BallReading* readings, int n_readings, const BallView& view, double dt);
 
  private:
   BallHypothesis prev_mates_[kMaxTeammates];
   int n_prev_mates_ = 0;
+  double mate_dt_ = 0;
   int add(BallSource s, const BallGaussian& g);
   void remove(int i);
   NoiseState classify(const BallGaussian& g, const BallView& view) const;
