@@ -208,7 +208,20 @@ def _png(path: Path):
     return img[:, :, ::-1]
 
 
+def step_worldmodel(out: Path, rep: Report) -> dict:
+    """The report's Figure 6 story through the onboard world model, scored, with its report linked."""
+    _cmd(["synth", "scenario", out / "figure6.json", "--kind", "figure6", "--seed", "0"])
+    s = _cmd(["eval", "worldmodel", out / "figure6.json", "-o", out / "worldmodel"])
+    rep.heading("World model: the Figure 6 scenario")
+    rep.image(_png(out / "worldmodel" / "hypotheses.png"), "worldmodel_hypotheses.png",
+              "Ball hypotheses over time, coloured by source (kick, kick failed, teammate)")
+    _link(rep, "worldmodel/index.html", "the full world-model report")
+    srcs = " -> ".join(x or "none" for _, x in s["chosen_sources"])
+    return {"headline": f"chosen: {srcs}; median error {s['ball']['median'] or float('nan'):.0f} mm", "chosen_sources": srcs}
+
+
 STEPS = [("tables", step_tables), ("color calibration", step_color), ("correction", step_correct),
          ("colour table", step_colortable), ("vision", step_vision),
          ("odometry", step_odometry),
-         ("overhead", step_overhead)]
+         ("overhead", step_overhead),
+         ("world model", step_worldmodel)]

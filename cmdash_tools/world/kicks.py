@@ -15,7 +15,7 @@ from ..core import _core
 from ..errors import DataError
 from ..evaluate.report import Report, new_figure
 from ..io.atomic import check_output
-from ..io.kicks import read_trials, write_trials
+from ..io.kicks import read_trials
 from ..io.tables import BundleWriter, dataset_hash, encode_table, load_bundle
 from .sim import CHIN_X, rot
 
@@ -144,8 +144,13 @@ def synth_kicks(out: str | Path, seed: int, per_kick: int, force: bool) -> dict:
     truth_path = out.with_name(out.stem + ".truth.json")
     check_output(truth_path, force)
     trials, truth = simulate_trials(seed, per_kick)
-    from ..io.atomic import write_json
+    import json
 
-    write_trials(out, trials, {"seed": seed})
-    write_json(truth_path, {"format": "cmdash-kick-truth/1", "seed": seed, "kicks": truth})
+    from ..io.atomic import write_files
+    from ..io.kicks import FORMAT
+
+    # Both files or neither.
+    write_files({out: (json.dumps({"format": FORMAT, "seed": seed, "trials": trials}, indent=1) + "\n").encode(),
+                 truth_path: (json.dumps({"format": "cmdash-kick-truth/1", "seed": seed, "kicks": truth}, indent=1)
+                              + "\n").encode()})
     return {"trials": str(out), "truth": str(truth_path), "count": len(trials), "kicks": list(truth)}
