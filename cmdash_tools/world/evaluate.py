@@ -154,7 +154,7 @@ def hypotheses_figure(sc: Scenario, world_steps: list):
         ax.set_title(f"t = {s['t']:.2f} s: {w['ball']['source'] if w['ball'] else 'no ball'}", fontsize=8)
     from matplotlib.lines import Line2D
 
-    fig.legend([Line2D([], [], color=c, lw=2) for c in SOURCE_COLORS] + [Line2D([], [], color="k", marker="x", ls="")],
+    fig.legend([Line2D([], [], color=c, lw=2) for c in SOURCE_COLORS.values()] + [Line2D([], [], color="k", marker="x", ls="")],
                list(SOURCE_COLORS) + ["truth"], loc="lower center", ncol=7, fontsize=7)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     return fig

@@ -258,7 +258,10 @@ void BallTracker::end_teammates(const BallReading* readings, int n_readings, con
       continue;
     }
     h.noise = classify(h.g, view);
+    // Seeing the place empty contradicts the report; a robot standing there (occluded) means the
+    // camera cannot tell, and an old contradiction (a late report of a ball that moved on) heals.
     if (h.noise == NoiseState::InViewUnseen && dt > 0) h.contradicted += dt;
+    if (h.noise == NoiseState::Occluded && dt > 0) h.contradicted = std::fmax(0.0, h.contradicted - dt);
   }
 }
 

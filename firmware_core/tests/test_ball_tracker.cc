@@ -358,3 +358,26 @@ TEST(Sources, ATeammatesNewSightingsAreFilteredRepeatsOnlyAge) {
   EXPECT_EQ(tr.mates[0].updates, 2);
   EXPECT_NEAR(tr.mates[0].age, 0.1, 1e-9);
 }
+
+TEST(Sources, AContradictionHealsWhileARobotHidesTheReportedPlace) {
+  Scene sc;
+  const double pt[3] = {1500.0, 0.0, 42.5};
+  double u, v;
+  ASSERT_TRUE(sc.cam.project(pt, &u, &v));
+  sc.robots[0] = SeenRobot{u - 10, v - 10, u + 10, v + 10, 800.0, true};
+  BallTracker tr;
+  const double C[2][2] = {{2500, 0}, {0, 2500}}, here[2] = {1500, 0};
+  for (int i = 0; i < 4; ++i) {
+    tr.begin_teammates(0.1);
+    tr.add_teammate(2, cmdash::Role::Defender, true, here, C, 0.1);
+    tr.end_teammates(nullptr, 0, sc.view(), 0.1);
+  }
+  EXPECT_NEAR(tr.mates[0].contradicted, 0.4, 1e-9);
+  BallView hidden = sc.view();
+  hidden.n_robots = 1;
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Defender, true, here, C, 0.1);
+  tr.end_teammates(nullptr, 0, hidden, 0.1);
+  EXPECT_EQ(tr.mates[0].noise, NoiseState::Occluded);
+  EXPECT_NEAR(tr.mates[0].contradicted, 0.3, 1e-9);
+}
