@@ -62,5 +62,6 @@ void bind_lines(nb::module_& m);
 void bind_robots(nb::module_& m);
 void bind_motion(nb::module_& m);
 void bind_landmarks(nb::module_& m);
+void bind_world(nb::module_& m);
 
 }  // namespace cmdash_bind
