@@ -28,10 +28,12 @@ SHEET_FRAMES = 48
               help="Rays per pixel side (antialiasing).")
 @click.option("--sheet", type=click.Path(dir_okay=False), default=None,
               help="Also write an RGB contact sheet of the first 48 frames (PNG) and, beside it, one of their masks.")
+@click.option("--plain", is_flag=True,
+              help="Render without the variation of real fields (docs/synth.md, \"Variation\"): the renderer before issue 13.")
 @force_option
 @json_option
 @run_command
-def field_cmd(out, frames, seed, coefficients_seed, roll_deg, no_distortion, supersample, sheet, force, as_json):
+def field_cmd(out, frames, seed, coefficients_seed, roll_deg, no_distortion, supersample, sheet, plain, force, as_json):
     """Render a labelled `kind: field` image set into OUT, with its truth, masks and (unless
     --no-distortion) the true distortion's coefficients in OUT.distortion.json beside it."""
     from ..synth.field import check_outputs, render_field_set
@@ -50,7 +52,8 @@ def field_cmd(out, frames, seed, coefficients_seed, roll_deg, no_distortion, sup
 
     with bar:
         summary = render_field_set(out, frames, seed, coefficients_seed=coefficients_seed, roll_deg=roll_deg, distortion=not no_distortion,
-                                   force=force, supersample=int(supersample), on_frame=on_frame)
+                                   force=force, supersample=int(supersample), on_frame=on_frame,
+                                   variation=not plain)
     if sheet:
         summary["sheets"] = _sheets(Path(sheet), keep)
         log(f"contact sheets: {', '.join(summary['sheets'])}")

@@ -9,6 +9,7 @@ frame does not depend on how many frames come before it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -36,13 +37,17 @@ def frame_rng(seed: int, index: int) -> np.random.Generator:
 
 
 def render_frame(fld: Field, cam: Camera, renderer: FieldRenderer, rng: np.random.Generator,
-                 coeffs: np.ndarray | None, roll_max: float):
-    """One frame: (YUV uint8 (H, W, 3), mask (H, W), FrameSpec, truth dict, Render)."""
-    spec = sample_frame(rng, fld, roll_max)
-    scene = Scene(fld, spec.robots, spec.ball, spec.lighting)
+                 coeffs: np.ndarray | None, roll_max: float, variation: bool = True):
+    """One frame: (YUV uint8 (H, W, 3), mask (H, W), FrameSpec, truth dict, Render). `variation`:
+    draw what real fields vary (docs/synth.md "Variation"); False renders the plain field."""
+    spec = sample_frame(rng, fld, roll_max, variation)
+    if spec.line_width is not None:
+        fld = dataclasses.replace(fld, line_width=spec.line_width)  # this frame's paint width
+    scene = Scene(fld, spec.robots, spec.ball, spec.lighting, spec.surround)
     T_fc = field_from_robot(spec.robot_pose) @ spec.T_robot_camera
     rend = renderer.render(scene, T_fc)
-    yuv = renderer.sensor(rend.true_yuv, rng, coeffs, spec.blur_sigma, spec.noise_sigma)
+    yuv = renderer.sensor(rend.true_yuv, rng, coeffs, spec.blur_sigma, spec.noise_sigma,
+                          spec.motion_px, spec.motion_angle)
     truth = FrameTruth(fld, scene, cam.with_pose(spec.T_robot_camera), spec.robot_pose).all(rend)
     return yuv, rend.mask, spec, truth, rend
 
@@ -58,11 +63,13 @@ def check_outputs(out: str | Path, distortion: bool, force: bool) -> Path:
 
 def render_field_set(out: str | Path, frames: int, seed: int, roll_deg: float = 3.0, distortion: bool = True,
                      force: bool = False, supersample: int = 3, coefficients_seed: int | None = None,
-                     on_frame: Callable[[int, np.ndarray, np.ndarray], None] | None = None) -> dict:
+                     on_frame: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+                     variation: bool = True) -> dict:
     """Render `frames` frames into the image set `out` (and `out`.distortion.json unless
     distortion=False). `roll_deg` bounds the camera's roll (deg). The distortion is that of synthetic
     camera `coefficients_seed` (default: `seed`), the same camera as a uniform set of that seed. `on_frame(k, yuv, mask)` is
-    called after each frame (progress, contact sheets). Returns the summary of the command."""
+    called after each frame (progress, contact sheets). `variation` draws what real fields vary
+    (docs/synth.md "Variation"; False: the plain field). Returns the summary of the command."""
     out = Path(out)
     side = check_outputs(out, distortion, force)
     fld = load_field()
@@ -75,12 +82,13 @@ def render_field_set(out: str | Path, frames: int, seed: int, roll_deg: float = 
     t0 = time.perf_counter()
     meta = {"generator": {"tool": GENERATOR, "seed": int(seed), "supersample": supersample,
                           "roll_max_deg": float(roll_deg), "distorted": bool(distortion),
-                          "distortion_camera": kseed if distortion else None}}
+                          "distortion_camera": kseed if distortion else None, "variation": bool(variation)}}
     with ImageSetWriter(out, kind="field", camera=cam.intrinsics_dict(), classes=CANONICAL_CLASSES,
                         force=force, extra_meta=meta) as w:
         for k in range(frames):
             rng = frame_rng(seed, k)
-            yuv, mask, spec, truth, _ = render_frame(fld, cam, renderer, rng, coeffs, math.radians(roll_deg))
+            yuv, mask, spec, truth, _ = render_frame(fld, cam, renderer, rng, coeffs, math.radians(roll_deg),
+                                                     variation)
             w.add(f"{k + 1:06d}", yuv, mask=mask, camera_pose=spec.T_robot_camera, robot_pose=spec.robot_pose,
                   truth=truth, extra={"synth": spec.to_json()})
             _count(counts, truth)

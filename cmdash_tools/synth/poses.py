@@ -23,7 +23,8 @@ import numpy as np
 from ..model.camera import camera_pose
 from ..model.field import Field
 from ..paths import CALIB_DATA
-from .scene import TEAMS, Lighting, Robot
+from .scene import BODIES, TEAMS, Lighting, Robot, Surround
+from .materials import CLOTH_MATERIALS, WALL_MATERIALS
 
 SUBJECTS = (("circle", 0.22), ("robot", 0.22), ("ball", 0.14), ("corner", 0.18), ("line", 0.12), ("free", 0.12))
 NECK_Z = (185.0, 285.0)
@@ -57,14 +58,27 @@ class FrameSpec:
     lighting: Lighting = dc_field(default_factory=Lighting)
     blur_sigma: float = 0.6
     noise_sigma: tuple = (3.0, 2.0, 2.0)
+    line_width: float | None = None       # mm; None: the field file's
+    motion_px: float = 0.0                # motion blur length, px
+    motion_angle: float = 0.0             # rad from the image's u axis
+    surround: list = dc_field(default_factory=list)  # scene.Surround past the border
+    factors: dict = dc_field(default_factory=dict)   # the variation drawn (docs/synth.md), for scoring
 
     def to_json(self) -> dict:
         return {"subject": self.subject, "head": self.head,
-                "robots": [{"pose": [r.x, r.y, r.theta], "team": r.team} for r in self.robots],
+                "robots": [{"pose": [r.x, r.y, r.theta], "team": r.team, "body": r.body, "posture": r.posture,
+                            "head_yaw": r.head_yaw} for r in self.robots],
+                "line_width": self.line_width, "motion_px": self.motion_px, "motion_angle": self.motion_angle,
+                "surround": [{"kind": it.kind, "at": list(it.at) if it.kind == "person" else it.at,
+                              "material": it.material} for it in self.surround],
+                "factors": self.factors,
                 "ball": None if self.ball is None else [float(self.ball[0]), float(self.ball[1])],
                 "light": {"direction": [float(x) for x in self.lighting.direction],
                           "ambient": self.lighting.ambient, "gain": self.lighting.gain,
-                          "tint": list(self.lighting.tint)},
+                          "tint": list(self.lighting.tint), "gradient": list(self.lighting.gradient),
+                          "shadow_depth": self.lighting.shadow_depth, "shadow_hard": self.lighting.shadow_hard,
+                          "paint_gain": self.lighting.paint_gain, "paint_wear": self.lighting.paint_wear,
+                          "carpet_offset": list(self.lighting.carpet_offset)},
                 "blur_sigma": self.blur_sigma, "noise_sigma": list(self.noise_sigma)}
 
 
@@ -104,8 +118,11 @@ def _clear(p, others, gap) -> bool:
     return all(math.hypot(p[0] - q[0], p[1] - q[1]) >= gap for q in others)
 
 
-def sample_frame(rng: np.random.Generator, fld: Field, roll_max: float = math.radians(3.0)) -> FrameSpec:
-    """One frame's observer pose, head angles, other robots, ball, light and noise."""
+def sample_frame(rng: np.random.Generator, fld: Field, roll_max: float = math.radians(3.0),
+                 variation: bool = True) -> FrameSpec:
+    """One frame's observer pose, head angles, other robots, ball, light and noise; with `variation`
+    (the default) also what real fields vary (`vary_frame`, docs/synth.md "Variation"), drawn after
+    everything else, so variation=False gives the frames of the renderer before issue 13."""
     names = [n for n, _ in SUBJECTS]
     w = np.array([p for _, p in SUBJECTS])
     subject = str(rng.choice(names, p=w / w.sum()))
@@ -205,7 +222,6 @@ def sample_frame(rng: np.random.Generator, fld: Field, roll_max: float = math.ra
                 ball = (float(p[0]), float(p[1]))
                 break
 
-    T = head_pose(neck_z, tilt, pan, roll)
     az = rng.uniform(-math.pi, math.pi)
     el = rng.uniform(math.radians(50), math.radians(85))
     light = Lighting(direction=np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]),
@@ -214,7 +230,122 @@ def sample_frame(rng: np.random.Generator, fld: Field, roll_max: float = math.ra
                      texture_seed=int(rng.integers(1 << 30)))
     level = int(rng.integers(3))
     noise = ((1.5, 1.0, 1.0), (3.0, 2.0, 2.0), (5.0, 3.0, 3.0))[level]
-    return FrameSpec(subject=subject, robot_pose=[float(obs[0]), float(obs[1]), float(theta)],
-                     head={"neck_z": neck_z, "tilt": tilt, "pan": pan, "roll": roll}, T_robot_camera=T,
+    spec = FrameSpec(subject=subject, robot_pose=[float(obs[0]), float(obs[1]), float(theta)],
+                     head={"neck_z": neck_z, "tilt": tilt, "pan": pan, "roll": roll},
+                     T_robot_camera=head_pose(neck_z, tilt, pan, roll),
                      robots=robots, ball=ball, lighting=light, blur_sigma=float(rng.uniform(0.45, 0.8)),
                      noise_sigma=noise)
+    if variation:
+        vary_frame(rng, fld, spec, roll_max)
+    return spec
+
+
+# --- Variation (issue 13; docs/synth.md "Variation" lists every factor and its range)
+BODY_WEIGHTS = (("white", 0.4), ("black", 0.2), ("dark_grey", 0.2), ("silver", 0.2))
+POSTURE_WEIGHTS = (("standing", 0.45), ("walking", 0.4), ("fallen", 0.15))
+HEAD_TURN_SHARE, HEAD_YAW = 0.3, 1.2       # share of robots with the head turned, max |yaw| rad
+STRIDE = (30.0, 70.0)                      # walking: front-to-back leg spread, mm
+CONTACT_SHARE, CONTACT_GAP = 0.2, (200.0, 300.0)  # a second robot touching one, centre gap mm
+EDGE_SHARE, EDGE_TURN = 0.25, (0.35, 0.6)  # robot frames turned so the robot is partly out of view
+GAIN, TINT = (0.6, 1.15), 8.0              # light level; colour temperature as U/V offsets
+GRADIENT = 0.08                            # light change per metre across the field (relative)
+SHADOW_DEPTH, HARD_SHARE = (0.3, 0.8), 0.5
+PAINT_GAIN, PAINT_WEAR = (0.85, 1.1), (0.0, 0.5)
+LINE_WIDTH = (20.0, 30.0)                  # mm
+CARPET_Y, CARPET_UV = 12.0, 5.0            # carpet shade offsets
+NOISE_SCALE = (0.8, 1.5)                   # exposure noise: the base level times this
+MOTION_SHARE, MOTION_PX = 0.4, (0.5, 3.0)  # frames with motion blur, its length px
+WALLS, PEOPLE = (0, 4), (0, 5)             # counts past the border
+WALL_GAP, WALL_HEIGHT = (300.0, 1500.0), (400.0, 1200.0)
+PERSON_GAP, PERSON_HEIGHT = (150.0, 900.0), (1550.0, 1900.0)
+GAIT_TILT, GAIT_Z = 0.05, 12.0             # walking: head tilt (rad) and height (mm) bob
+
+
+def _pick(rng, weighted) -> str:
+    names = [n for n, _ in weighted]
+    w = np.array([p for _, p in weighted])
+    return str(rng.choice(names, p=w / w.sum()))
+
+
+def vary_frame(rng: np.random.Generator, fld: Field, spec: FrameSpec, roll_max: float) -> None:
+    """Draw what real fields vary into `spec` (in place): robot bodies, postures and contacts, the
+    camera's gait, light, shadows, paint, carpet, noise, motion blur, what stands past the border."""
+    robots = spec.robots
+    # Two robots in contact: a robot beside one already there, touching it.
+    if robots and rng.uniform() < CONTACT_SHARE:
+        r0 = robots[int(rng.integers(len(robots)))]
+        for _ in range(20):
+            a = rng.uniform(-math.pi, math.pi)
+            d = rng.uniform(*CONTACT_GAP)
+            p = (r0.x + d * math.cos(a), r0.y + d * math.sin(a))
+            others = [(r.x, r.y) for r in robots if r is not r0] + [tuple(spec.robot_pose[:2])]
+            if _on_field(fld, p, 150.0) and _clear(p, others, MIN_ROBOT_GAP) and \
+                    (spec.ball is None or _clear(spec.ball, [p], MIN_BALL_GAP)):
+                robots.append(Robot(float(p[0]), float(p[1]), float(rng.uniform(-math.pi, math.pi)),
+                                    str(rng.choice(TEAMS))))
+                break
+    for r in robots:
+        r.body = _pick(rng, BODY_WEIGHTS)
+        r.posture = _pick(rng, POSTURE_WEIGHTS)
+        r.stride = float(rng.uniform(*STRIDE)) if r.posture == "walking" else 0.0
+        r.head_yaw = float(rng.uniform(-HEAD_YAW, HEAD_YAW)) if rng.uniform() < HEAD_TURN_SHARE else 0.0
+        r.fall_side = 1.0 if rng.uniform() < 0.5 else -1.0
+    # The subject robot partly out of the frame: the observer looks past it.
+    if spec.subject == "robot" and rng.uniform() < EDGE_SHARE:
+        spec.robot_pose[2] = _wrap(spec.robot_pose[2] + rng.choice([-1.0, 1.0]) * rng.uniform(*EDGE_TURN))
+    # The camera while walking: the head bobs and pitches with the gait.
+    h = spec.head
+    h["tilt"] = float(np.clip(h["tilt"] + rng.uniform(-GAIT_TILT, GAIT_TILT), TILT[0], TILT[1]))
+    h["neck_z"] = float(h["neck_z"] + rng.uniform(-GAIT_Z, GAIT_Z))
+    spec.T_robot_camera = head_pose(h["neck_z"], h["tilt"], h["pan"], h["roll"])
+    lt = spec.lighting
+    lt.gain = float(rng.uniform(*GAIN))
+    lt.tint = (float(rng.uniform(-TINT, TINT)), float(rng.uniform(-TINT, TINT)))
+    lt.gradient = (float(rng.uniform(-GRADIENT, GRADIENT)), float(rng.uniform(-GRADIENT, GRADIENT)))
+    lt.shadow_depth = float(rng.uniform(*SHADOW_DEPTH))
+    lt.shadow_hard = bool(rng.uniform() < HARD_SHARE)
+    lt.paint_gain = float(rng.uniform(*PAINT_GAIN))
+    lt.paint_wear = float(rng.uniform(*PAINT_WEAR))
+    lt.carpet_offset = (float(rng.uniform(-CARPET_Y, CARPET_Y)), float(rng.uniform(-CARPET_UV, CARPET_UV)),
+                        float(rng.uniform(-CARPET_UV, CARPET_UV)))
+    spec.line_width = float(rng.uniform(*LINE_WIDTH))
+    k = float(rng.uniform(*NOISE_SCALE))
+    spec.noise_sigma = tuple(float(n * k) for n in spec.noise_sigma)
+    if rng.uniform() < MOTION_SHARE:
+        spec.motion_px = float(rng.uniform(*MOTION_PX))
+        spec.motion_angle = float(rng.uniform(-math.pi, math.pi))
+    spec.surround = _surround(rng, fld)
+    spec.factors = {"gain": lt.gain, "tint": float(math.hypot(*lt.tint)),
+                    "gradient": float(math.hypot(*lt.gradient)), "shadow_depth": lt.shadow_depth,
+                    "shadow_hard": lt.shadow_hard, "paint_gain": lt.paint_gain, "paint_wear": lt.paint_wear,
+                    "carpet_y": lt.carpet_offset[0], "line_width": spec.line_width,
+                    "noise_y": spec.noise_sigma[0], "motion_px": spec.motion_px,
+                    "people": sum(1 for it in spec.surround if it.kind == "person"),
+                    "contact": bool(len(robots) >= 2 and min(
+                        math.hypot(a.x - b.x, a.y - b.y) for i, a in enumerate(robots) for b in robots[i + 1:])
+                        < CONTACT_GAP[1] + 1.0)}
+
+
+def _surround(rng: np.random.Generator, fld: Field) -> list:
+    """Walls and people past the carpet's edge."""
+    hx, hy = fld.carpet_half_extent
+    out = []
+    for _ in range(int(rng.integers(WALLS[0], WALLS[1] + 1))):
+        axis = int(rng.integers(2))
+        sign = 1.0 if rng.uniform() < 0.5 else -1.0
+        half = (hx, hy)[axis]
+        span = (hy, hx)[axis] + 1500.0
+        lo = float(rng.uniform(-span, span * 0.3))
+        hi = float(min(span, lo + rng.uniform(1000.0, 2 * span)))
+        out.append(Surround("wall", sign * (half + float(rng.uniform(*WALL_GAP))), str(rng.choice(WALL_MATERIALS)),
+                            axis=axis, lo=lo, hi=hi, height=float(rng.uniform(*WALL_HEIGHT))))
+    for _ in range(int(rng.integers(PEOPLE[0], PEOPLE[1] + 1))):
+        side = int(rng.integers(4))
+        gap = float(rng.uniform(*PERSON_GAP))
+        if side < 2:
+            p = ((1 if side == 0 else -1) * (hx + gap), float(rng.uniform(-hy - 300.0, hy + 300.0)))
+        else:
+            p = (float(rng.uniform(-hx - 300.0, hx + 300.0)), (1 if side == 2 else -1) * (hy + gap))
+        out.append(Surround("person", p, str(rng.choice(CLOTH_MATERIALS)), material2=str(rng.choice(CLOTH_MATERIALS)),
+                            height=float(rng.uniform(*PERSON_HEIGHT)), theta=float(rng.uniform(-math.pi, math.pi))))
+    return out

@@ -58,6 +58,22 @@ def field_from_robot(robot_pose) -> np.ndarray:
     return T
 
 
+def motion_kernel(length_px: float, angle: float) -> np.ndarray:
+    """A normalised line kernel: the exposure's smear of `length_px` px along `angle` (rad from u)."""
+    n = int(math.ceil(length_px)) | 1
+    k = np.zeros((n + 2, n + 2), np.float64)
+    c = (n + 1) / 2.0
+    for t in np.linspace(-length_px / 2, length_px / 2, 8 * n):
+        u, v = c + t * math.cos(angle), c + t * math.sin(angle)
+        u0, v0 = int(math.floor(u)), int(math.floor(v))
+        fu, fv = u - u0, v - v0
+        k[v0, u0] += (1 - fu) * (1 - fv)
+        k[v0, u0 + 1] += fu * (1 - fv)
+        k[v0 + 1, u0] += (1 - fu) * fv
+        k[v0 + 1, u0 + 1] += fu * fv
+    return k / k.sum()
+
+
 class FieldRenderer:
     """Renders Scenes through one camera's intrinsics at `supersample` x `supersample` rays a pixel."""
 
@@ -143,7 +159,7 @@ class FieldRenderer:
         tint = np.asarray(scene.light.tint, np.float64)
 
         def colour(h):
-            base = MATERIAL_YUV[h.mat]
+            base = getattr(scene, "material_yuv", MATERIAL_YUV)[h.mat]
             sh = (h.shade * gain)[:, None]
             col = base * sh
             col[:, 1:] += 128.0 * (1.0 - sh) + sh * tint  # chroma scales about 128 with the light
@@ -177,12 +193,17 @@ class FieldRenderer:
                       (major & (centre == OBJ_BALL)).reshape(H, W), centre.reshape(H, W))
 
     def sensor(self, true_yuv: np.ndarray, rng: np.random.Generator, coeffs: np.ndarray | None,
-               blur_sigma: float = 0.6, noise_sigma: tuple[float, float, float] = (3.0, 2.0, 2.0)) -> np.ndarray:
-        """What the camera delivers, uint8 (H, W, 3) Y/U/V: optical blur (Gaussian, px), then the
-        chromatic distortion of `coeffs` (3, 6) (None = none), then Gaussian noise per channel (levels)."""
+               blur_sigma: float = 0.6, noise_sigma: tuple[float, float, float] = (3.0, 2.0, 2.0),
+               motion_px: float = 0.0, motion_angle: float = 0.0) -> np.ndarray:
+        """What the camera delivers, uint8 (H, W, 3) Y/U/V: optical blur (Gaussian, px), motion blur
+        (the image smeared `motion_px` px along `motion_angle` rad from the u axis during the
+        exposure), then the chromatic distortion of `coeffs` (3, 6) (None = none), then Gaussian
+        noise per channel (levels)."""
         img = np.asarray(true_yuv, np.float64)
         if blur_sigma > 0:
             img = cv2.GaussianBlur(img, (0, 0), blur_sigma, borderType=cv2.BORDER_REFLECT)
+        if motion_px > 0.25:
+            img = cv2.filter2D(img, -1, motion_kernel(motion_px, motion_angle), borderType=cv2.BORDER_REFLECT)
         if coeffs is not None:
             img = distort(img, coeffs, self._radius)
         img = img + rng.standard_normal(img.shape) * np.asarray(noise_sigma, np.float64)

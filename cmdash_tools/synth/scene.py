@@ -12,9 +12,17 @@ Objects:
 - goals: coloured back and side walls (300 mm high, zero thickness), open mouth and top;
 - beacons: vertical cylinders, a white lower half and two coloured bands (`bands[0]` on top);
 - the ball: an orange sphere resting on the ground;
-- ERS-7 robots: ellipsoids (torso, neck, head, four thighs, four shins); white, with the uniform
-  (red or dark blue) over the torso's top and sides and the thighs' upper halves, a dark face;
+- ERS-7 robots: ellipsoids (torso, neck, head, four thighs, four shins); a body of one of the
+  ERS-7's colours (white, black, dark grey, silver), the uniform (red or dark blue) over the
+  torso's top and sides and the thighs' upper halves, a dark face; standing, walking (legs apart),
+  head turned, or fallen on a side;
+- past the field's border (`Surround`): walls and people (legs and a torso as cylinders), of many
+  colours, white, orange and green among them; people throw shadows that may reach the carpet;
 - everything else: a dark distant background.
+
+Per frame the light may vary across the field (`Lighting.gradient`), shadows may be soft or hard and
+deep enough to segment as black, the paint worn or bright, the carpet's shade and the lines' width
+(the Field given) differ: see docs/synth.md, "Variation".
 """
 
 from __future__ import annotations
@@ -26,18 +34,20 @@ import numpy as np
 
 from ..model.classes import CANONICAL_CLASSES
 from ..model.field import Field
-from .materials import MATERIALS
+from .materials import BODY_MATERIALS, MATERIALS
 
 # Materials the renderer uses, by index (colours and classes from materials.py).
 MATERIAL_NAMES = ("background", "floor", "carpet", "line", "yellow_goal", "skyblue_goal", "pink",
-                  "beacon_white", "ball", "robot_body", "robot_dark", "red_uniform", "blue_uniform")
+                  "beacon_white", "ball", "robot_body", "robot_dark", "red_uniform", "blue_uniform",
+                  "robot_black", "robot_darkgrey", "robot_silver", "wall_white", "wall_grey", "wall_blue",
+                  "wall_beige", "cloth_white", "cloth_orange", "cloth_green", "cloth_dark", "cloth_jeans", "skin")
 M = {name: k for k, name in enumerate(MATERIAL_NAMES)}
 MATERIAL_YUV = np.array([MATERIALS[n][0] for n in MATERIAL_NAMES], np.float64)
 MATERIAL_CLASS = np.array([CANONICAL_CLASSES.index(MATERIALS[n][1]) for n in MATERIAL_NAMES], np.uint8)
 BAND_MATERIAL = {"pink": "pink", "yellow": "yellow_goal", "skyblue": "skyblue_goal"}
 
 # Object ids in a hit buffer.
-OBJ_BACKGROUND, OBJ_GROUND, OBJ_GOAL, OBJ_BEACON, OBJ_BALL = 0, 1, 2, 3, 4
+OBJ_BACKGROUND, OBJ_GROUND, OBJ_GOAL, OBJ_BEACON, OBJ_BALL, OBJ_SURROUND = 0, 1, 2, 3, 4, 5
 OBJ_ROBOT0 = 8  # robot i of the scene is object OBJ_ROBOT0 + i
 
 TEAMS = ("red", "blue")
@@ -59,16 +69,44 @@ ERS7_PARTS = [
 ERS7_BOUND_CENTER = np.array([20.0, 0.0, 140.0])
 ERS7_BOUND_RADIUS = 215.0
 ERS7_HEIGHT = 272.0
+NECK_PIVOT = np.array([82.0, 0.0, 192.0])  # the head turns about this point (robot's own frame, mm)
+POSTURES = ("standing", "walking", "fallen")
+BODIES = tuple(BODY_MATERIALS)
 
 
 @dataclass
 class Robot:
-    """A robot standing on the field: pose [x, y, theta] (mm, mm, rad; field frame), team red/blue."""
+    """A robot on the field: pose [x, y, theta] (mm, mm, rad; field frame), team red/blue, body
+    colour (materials.BODY_MATERIALS), posture (standing, walking: legs a stride apart, fallen: on
+    its side), head_yaw (rad, the head turned from the body) and stride (mm, walking)."""
 
     x: float
     y: float
     theta: float
     team: str
+    body: str = "white"
+    posture: str = "standing"
+    head_yaw: float = 0.0
+    stride: float = 0.0
+    fall_side: float = 1.0  # +1: lies on its left side, -1 on its right
+
+
+@dataclass
+class Surround:
+    """Something standing past the field's border (field frame mm): a wall (`kind` "wall": axis 0 or
+    1 = the coordinate it is constant in, at `at`, spanning [lo, hi], `height`, `material`) or a
+    person (`kind` "person": standing at `at` = (x, y), facing `theta`, trousers `material`,
+    shirt `material2`, height `height`)."""
+
+    kind: str
+    at: tuple
+    material: str
+    material2: str = "cloth_dark"
+    axis: int = 0
+    lo: float = 0.0
+    hi: float = 0.0
+    height: float = 1700.0
+    theta: float = 0.0
 
 
 @dataclass
@@ -82,6 +120,12 @@ class Lighting:
     gain: float = 1.0
     tint: tuple = (0.0, 0.0)
     texture_seed: int = 0
+    gradient: tuple = (0.0, 0.0)   # relative change of the light per metre along field x, y
+    shadow_depth: float = 0.42     # share of the light a shadow's core takes away
+    shadow_hard: bool = False      # hard: a sharp edge (direct light); soft: diffuse
+    paint_gain: float = 1.0        # the lines' brightness relative to fresh paint
+    paint_wear: float = 0.0        # how much of that worn paint lets the carpet through, in blotches
+    carpet_offset: tuple = (0.0, 0.0, 0.0)  # the carpet's shade: Y, U, V offsets from materials.py
 
 
 @dataclass
@@ -112,6 +156,37 @@ class Hits:
 def _rot_z(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _bound(parts) -> tuple[np.ndarray, float]:
+    """A sphere around a robot's ellipsoids (centre field mm, radius mm): for culling rays."""
+    cs = np.array([c for _, c, _, _ in parts])
+    centre = cs.mean(axis=0)
+    return centre, float(max(np.linalg.norm(c - centre) + a.max() for _, c, _, a in parts))
+
+
+def _cylinder(o, D, idx, pos, R: float, z0: float, z1: float):
+    """t and unit normals of rays idx hitting the vertical cylinder of radius R about (pos) between
+    heights z0 and z1 (field mm); t = inf for misses."""
+    dx, dy = D[idx, 0], D[idx, 1]
+    ox, oy = o[0] - pos[0], o[1] - pos[1]
+    a = dx * dx + dy * dy
+    b = 2 * (ox * dx + oy * dy)
+    c = ox * ox + oy * oy - R * R
+    disc = b * b - 4 * a * c
+    ok = (disc >= 0) & (a > 1e-12)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = (-b - np.sqrt(np.where(ok, disc, 0.0))) / (2 * a)
+    z = o[2] + t * D[idx, 2]
+    ok &= (t > 1e-9) & (z >= z0) & (z <= z1)
+    t = np.where(ok, t, np.inf)
+    nx, ny = np.nan_to_num((ox + t * dx) / R), np.nan_to_num((oy + t * dy) / R)
+    return t, np.column_stack([nx, ny, np.zeros(len(idx))]), z
 
 
 def _cone(o: np.ndarray, D: np.ndarray, Dn: np.ndarray, c: np.ndarray, rho: float,
@@ -157,9 +232,10 @@ class Scene:
     """The field with one frame's robots, ball and light. Build once per frame; cast any number of rays."""
 
     def __init__(self, fld: Field, robots: list[Robot] = (), ball: tuple[float, float] | None = None,
-                 lighting: Lighting | None = None):
+                 lighting: Lighting | None = None, surround: list[Surround] = ()):
         self.field = fld
         self.robots = list(robots)
+        self.surround = list(surround)
         self.ball = None if ball is None else np.array([ball[0], ball[1], fld.ball_diameter / 2])
         self.ball_radius = fld.ball_diameter / 2
         self.light = lighting or Lighting()
@@ -176,20 +252,38 @@ class Scene:
         self._beacons = [(np.array(b["position"], float), [BAND_MATERIAL.get(c, "pink") for c in b["bands"]])
                          for b in fld.beacons]
         self._robot_parts = [self._robot_ellipsoids(r) for r in self.robots]
+        self._robot_bounds = [_bound(parts) for parts in self._robot_parts]
+        # This scene's colours: the carpet's shade varies by frame.
+        self.material_yuv = MATERIAL_YUV.copy()
+        self.material_yuv[M["carpet"]] += np.asarray(self.light.carpet_offset, np.float64)
 
     # --- geometry helpers
     @staticmethod
     def _robot_ellipsoids(r: Robot):
-        R = _rot_z(r.theta)
+        """(part, centre (field mm), rotation part -> field, semi-axes) of robot r in its posture."""
+        Rb = _rot_z(r.theta)
         p = np.array([r.x, r.y, 0.0])
         parts = []
         for name, c, a in ERS7_PARTS:
-            parts.append((name, p + R @ np.array(c), R, np.array(a)))
+            c = np.array(c, np.float64)
+            Rl = np.eye(3)
+            if name in ("head", "neck") and r.head_yaw:
+                Rl = _rot_z(r.head_yaw)
+                c = NECK_PIVOT + Rl @ (c - NECK_PIVOT)
+            if r.posture == "walking" and (name.startswith("thigh") or name.startswith("shin")):
+                # A trot: diagonal legs swing together, half a stride forward or back.
+                diag = 1.0 if name[-2:] in ("fl", "hr") else -1.0
+                c[0] += diag * 0.5 * r.stride * (0.6 if name.startswith("thigh") else 1.0)
+            if r.posture == "fallen":
+                # On its side: rolled a quarter turn about its long axis, resting on the ground.
+                Rx = _rot_x(r.fall_side * math.pi / 2)
+                c = Rx @ (c - np.array([0.0, 0.0, 150.0])) + np.array([0.0, 0.0, 80.0])
+                Rl = Rx @ Rl
+            parts.append((name, p + Rb @ c, Rb @ Rl, np.array(a)))
         return parts
 
     def robot_bound(self, i: int) -> tuple[np.ndarray, float]:
-        r = self.robots[i]
-        return np.array([r.x, r.y, 0.0]) + _rot_z(r.theta) @ ERS7_BOUND_CENTER, ERS7_BOUND_RADIUS
+        return self._robot_bounds[i]
 
     # --- the one intersection routine
     def cast(self, o: np.ndarray, D: np.ndarray, ground: bool = True,
@@ -226,8 +320,50 @@ class Scene:
             self._cast_ball(o, D, Dn, hits)
         for i in range(len(self.robots)):
             self._cast_robot(i, o, D, Dn, hits)
+        for item in self.surround:
+            self._cast_surround(item, o, D, Dn, hits)
+        self._gradient(o, D, hits)
         self._background(D, Dn, hits)
         return hits
+
+    def _gradient(self, o, D, hits: Hits) -> None:
+        """Light that varies across the hall: the shading of every hit scales with its field x, y."""
+        gx, gy = self.light.gradient
+        if not (gx or gy):
+            return
+        j = np.nonzero(np.isfinite(hits.t))[0]
+        p = o[:2] + hits.t[j, None] * D[j, :2]
+        hits.shade[j] *= np.clip(1.0 + (gx * p[:, 0] + gy * p[:, 1]) / 1000.0, 0.4, 1.6)
+
+    def _cast_surround(self, item: Surround, o, D, Dn, hits: Hits) -> None:
+        """A wall or a person past the border (see Surround)."""
+        if item.kind == "wall":
+            a = item.axis
+            mid = 0.5 * (item.lo + item.hi)
+            cen = np.array([item.at, mid, item.height / 2]) if a == 0 else np.array([mid, item.at, item.height / 2])
+            idx = self._cull(cen, math.hypot(0.5 * (item.hi - item.lo), item.height / 2))
+            if not len(idx):
+                return
+            t = self._rect(o, D, idx, a, item.at, item.lo, item.hi, item.height)
+            nrm = np.zeros(3)
+            nrm[a] = 1.0 if o[a] > item.at else -1.0
+            hits.take(idx, t, OBJ_SURROUND, M[item.material], float(self._lambert(nrm, 0.75)))
+            return
+        x, y = item.at
+        c, s = math.cos(item.theta), math.sin(item.theta)
+        leg_h, H = 0.5 * item.height, item.height
+        idx = self._cull(np.array([x, y, H / 2]), math.hypot(260.0, H / 2))
+        if not len(idx):
+            return
+        # Two legs (trousers), a torso (shirt), a head (skin).
+        for side in (-1.0, 1.0):
+            pos = (x - s * side * 100.0, y + c * side * 100.0)
+            t, nrm, _ = _cylinder(o, D, idx, pos, 75.0, 0.0, leg_h)
+            hits.take(idx, t, OBJ_SURROUND, M[item.material], self._lambert(nrm, 0.6))
+        t, nrm, _ = _cylinder(o, D, idx, (x, y), 190.0, leg_h, 0.87 * H)
+        hits.take(idx, t, OBJ_SURROUND, M[item.material2], self._lambert(nrm, 0.6))
+        t, nrm, _ = _cylinder(o, D, idx, (x, y), 90.0, 0.87 * H, H)
+        hits.take(idx, t, OBJ_SURROUND, M["skin"], self._lambert(nrm, 0.6))
 
     def _lambert(self, nrm: np.ndarray, ambient: float | None = None) -> np.ndarray:
         a = self.light.ambient if ambient is None else ambient
@@ -289,6 +425,14 @@ class Scene:
             0.08 * np.minimum(1.0, 23.0 / (fp + 1e-9)))
         tex = np.where(mat == M["carpet"], tex, tex * 0.35)
         shade = self._lambert(np.array([0.0, 0.0, 1.0])) * (1.0 + tex)
+        lt = self.light
+        if lt.paint_gain != 1.0 or lt.paint_wear > 0.0:
+            # Worn paint: blotches (about 60 mm) where the paint's excess over the carpet fades.
+            j = mat == M["line"]
+            if j.any():
+                ratio = self.material_yuv[M["carpet"], 0] / self.material_yuv[M["line"], 0]
+                wear = lt.paint_wear * _value_noise(x[j] / 60.0, y[j] / 60.0, seed + 3)
+                shade[j] *= lt.paint_gain * (1.0 - wear) + wear * ratio
         shade *= self._shadows(x, y)
         hits.take(idx, t, OBJ_GROUND, mat, shade)
 
@@ -297,6 +441,8 @@ class Scene:
         f = np.ones(len(x))
         L = self._L
         off = -L[:2] / max(L[2], 0.2)
+        depth = self.light.shadow_depth
+        hard = self.light.shadow_hard
         if self.ball is not None:
             c = self.ball[:2] + off * self.ball[2]
             j = _near(x, y, c, 4.0 * self.ball_radius)
@@ -309,7 +455,22 @@ class Scene:
             lx = (x[j] - c[0]) * ct + (y[j] - c[1]) * st
             ly = -(x[j] - c[0]) * st + (y[j] - c[1]) * ct
             q = (lx / 125.0) ** 2 + (ly / 78.0) ** 2
-            f[j] *= 1.0 - 0.42 * np.exp(-q * q)
+            f[j] *= 1.0 - depth * np.exp(-(q ** 4 if hard else q * q))
+        for item in self.surround:
+            if item.kind != "person":
+                continue
+            # A person's shadow, thrown away from the light, may reach onto the carpet.
+            reach = off * 0.6 * item.height
+            c = np.array(item.at) + reach
+            span = max(float(np.hypot(*reach)), 200.0)
+            j = _near(x, y, c, span + 250.0)
+            if not len(j):
+                continue
+            u = reach / max(float(np.hypot(*reach)), 1e-9)
+            lx = (x[j] - c[0]) * u[0] + (y[j] - c[1]) * u[1]
+            ly = -(x[j] - c[0]) * u[1] + (y[j] - c[1]) * u[0]
+            q = (lx / span) ** 2 + (ly / 200.0) ** 2
+            f[j] *= 1.0 - depth * np.exp(-(q ** 4 if hard else q * q))
         return f
 
     def _rect(self, o, D, idx, axis: int, c: float, lo: float, hi: float, zmax: float):
@@ -407,6 +568,7 @@ class Scene:
         if not len(idx):
             return
         uniform = M["red_uniform" if self.robots[i].team == "red" else "blue_uniform"]
+        body = M[BODY_MATERIALS.get(self.robots[i].body, "robot_body")]
         d_all, dn_all = D[idx], Dn[idx]
         for name, c, R, a in self._robot_parts[i]:
             sub = _cone(o, d_all, dn_all, c, float(a.max()))
@@ -427,7 +589,7 @@ class Scene:
             q = ol + np.where(ok, t, 0.0)[:, None] * dl  # on the unit sphere
             nrm = np.einsum("ij,kj->ik", q / a, R)
             nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
-            mat = np.full(len(sub), M["robot_body"], np.int8)
+            mat = np.full(len(sub), body, np.int8)
             if name == "torso":
                 mat[(np.abs(q[:, 0]) < 0.8) & (q[:, 2] > -0.3)] = uniform
             elif name.startswith("thigh"):

@@ -245,7 +245,8 @@ class FrameTruth:
             if not hit[0]:
                 continue
             pr = self.to_robot(np.array([r.x, r.y]))[0]
-            out.append({"bbox": [u0, v0, u1, v1], "team": r.team, "distance": float(np.hypot(*g[0])),
+            out.append({"bbox": [u0, v0, u1, v1], "team": r.team, "body": r.body, "posture": r.posture,
+                        "distance": float(np.hypot(*g[0])),
                         "robot": g[0].tolist(), "pixels": int(len(us)),
                         "truncated": bool(u0 == 0 or v0 == 0 or u1 == W - 1 or v1 == H - 1),
                         "pose": [float(pr[0]), float(pr[1]), float(_wrap(r.theta - self.pose[2]))]})
