@@ -129,4 +129,7 @@ def eval_vision_cmd(set_path, out, tables, masks, baselines, samples, detections
         lines.append(f"  contours baseline within 1.2 m: recall {_pct(c['recall'][1])}, precision {_pct(c['precision'][1])}"
                      f"   (ours {_pct(c['recall'][0])}, {_pct(c['precision'][0])}); better recall at equal precision: "
                      f"{c['better_recall_at_precision']}")
+    from ..evaluate.bands import print_lines
+
+    lines += print_lines(f)
     emit(f, as_json, lines)

@@ -123,6 +123,28 @@ class _Acc:
     fn: int = 0
 
 
+def match_lines(T: list, D: list) -> tuple[dict, set]:
+    """One frame's true lines T and detected lines D matched one to one, best first:
+    ({true index: (detected index, line_match figures)}, detected indices used)."""
+    cand = []
+    for i, dl in enumerate(D):
+        if not _line_counts(dl):
+            continue  # neither a hit nor a false positive, so it takes no true line from one
+        for j, tl in enumerate(T):
+            m = line_match(dl, tl)
+            if m is not None:
+                cand.append((m["endpoint_px"] + 0.05 * m["angle_deg"], i, j, m))
+    cand.sort(key=lambda c: c[0])
+    used_d, used_t, matches = set(), set(), {}
+    for _, i, j, m in cand:
+        if i in used_d or j in used_t:
+            continue
+        used_d.add(i)
+        used_t.add(j)
+        matches[j] = (i, m)
+    return matches, used_d
+
+
 def score_lines(pairs: list[tuple[dict, dict]]) -> dict:
     """Line figures over frames: pairs of (truth, detections) dicts, each with a "lines" list."""
     acc = _Acc()
@@ -133,22 +155,7 @@ def score_lines(pairs: list[tuple[dict, dict]]) -> dict:
         if T is None:
             continue
         D = det.get("lines", [])
-        cand = []
-        for i, dl in enumerate(D):
-            if not _line_counts(dl):
-                continue  # neither a hit nor a false positive, so it takes no true line from one
-            for j, tl in enumerate(T):
-                m = line_match(dl, tl)
-                if m is not None:
-                    cand.append((m["endpoint_px"] + 0.05 * m["angle_deg"], i, j, m))
-        cand.sort(key=lambda c: c[0])
-        used_d, used_t, matches = set(), set(), {}
-        for _, i, j, m in cand:
-            if i in used_d or j in used_t:
-                continue
-            used_d.add(i)
-            used_t.add(j)
-            matches[j] = (i, m)
+        matches, used_d = match_lines(T, D)
         tp = fp = fn = 0
         for j, tl in enumerate(T):
             if not _line_counts(tl):
@@ -188,6 +195,30 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+def corner_counts(c: dict) -> bool:
+    """Whether a corner (true or detected) is in the scored range (within 3 m)."""
+    return "robot" in c and float(np.hypot(*c["robot"])) <= CORNER_MAX_RANGE_MM
+
+
+def match_corners(T: list, D: list) -> tuple[dict, set]:
+    """One frame's true and detected corners matched one to one by image distance (<= CORNER_PX),
+    nearest first: ({true index: detected index}, detected indices used)."""
+    cand = []
+    for i, dc in enumerate(D):
+        for j, tc in enumerate(T):
+            dist = float(np.hypot(*(np.asarray(dc["image"], float) - np.asarray(tc["image"], float))))
+            if dist <= CORNER_PX:
+                cand.append((dist, i, j))
+    cand.sort()
+    used_d, used_t = set(), {}
+    for dist, i, j in cand:
+        if i in used_d or j in used_t:
+            continue
+        used_d.add(i)
+        used_t[j] = i
+    return used_t, used_d
+
+
 def score_corners(pairs: list[tuple[dict, dict]]) -> dict:
     """Corner figures over frames: pairs of (truth, detections) dicts, each with a "corners" list."""
     tp = fp = fn = 0
@@ -199,23 +230,8 @@ def score_corners(pairs: list[tuple[dict, dict]]) -> dict:
         if T is None:
             continue
         D = det.get("corners", [])
-
-        def counts(c):
-            return "robot" in c and float(np.hypot(*c["robot"])) <= CORNER_MAX_RANGE_MM
-
-        cand = []
-        for i, dc in enumerate(D):
-            for j, tc in enumerate(T):
-                dist = float(np.hypot(*(np.asarray(dc["image"], float) - np.asarray(tc["image"], float))))
-                if dist <= CORNER_PX:
-                    cand.append((dist, i, j))
-        cand.sort()
-        used_d, used_t = set(), {}
-        for dist, i, j in cand:
-            if i in used_d or j in used_t:
-                continue
-            used_d.add(i)
-            used_t[j] = i
+        counts = corner_counts
+        used_t, used_d = match_corners(T, D)
         for j, tc in enumerate(T):
             if not counts(tc):
                 continue
@@ -493,6 +509,12 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
 
         figures["robots"] = score_robots(pairs)
         figures["ball"] = score_ball(pairs)
+    from .bands import band_figures, factor_figures
+
+    figures.update(band_figures(pairs, have_robots))
+    factors = [(fr.extra.get("synth") or {}).get("factors") for fr in imageset.frames]
+    if any(factors):
+        figures["by_factor"] = factor_figures(pairs, factors, have_robots)
     figures["targets"] = targets_report(figures)
     if have_robots:
         from .robots import robot_targets
@@ -578,6 +600,9 @@ def _write_report(rep, figures: dict, drawings: list) -> None:
                 elif not isinstance(v, list):
                     rows.append([k, _fmt(v)])
             rep.table(["figure", "value"], rows, part)
+    from .bands import write_band_report
+
+    write_band_report(rep, figures)
     if drawings:
         rep.heading("Overlays: truth green, ours red" + (", LSD baseline blue" if "comparison_lsd" in figures else ""))
         for fid, img in drawings:
