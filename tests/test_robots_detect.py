@@ -24,7 +24,8 @@ SEED = 17
 @pytest.fixture(scope="module")
 def field_set(tmp_path_factory):
     out = tmp_path_factory.mktemp("robots") / "set"
-    render_field_set(out, FRAMES, SEED, distortion=False)
+    render_field_set(out, FRAMES, SEED, distortion=False, variation=False)  # the plain field: the
+    # figures on the varied renderer (issue 13) are measured on held-out sets, docs/robots.md
     return load_imageset(out)
 
 
@@ -112,7 +113,7 @@ def test_rolled_view_of_the_same_scene(tmp_path):
     figs = []
     for roll in (0.0, 15.0):
         out = tmp_path / f"roll{roll:g}"
-        render_field_set(out, 16, 23, roll_deg=roll, distortion=False)
+        render_field_set(out, 16, 23, roll_deg=roll, distortion=False, variation=False)
         s = load_imageset(out)
         pairs = [(f.truth, detect_robots_ball(s.read_mask(i), s.camera(i), s.classes)) for i, f in enumerate(s.frames)]
         figs.append(score_robots(pairs)["within"])

@@ -286,6 +286,8 @@ void bind_robots(nb::module_& m) {
       .def_rw("overhang_mm", &cmdash::RobotParams::overhang_mm)
       .def_rw("top_gap_mm", &cmdash::RobotParams::top_gap_mm)
       .def_rw("min_colour_fraction", &cmdash::RobotParams::min_colour_fraction)
+      .def_rw("min_dark_height_mm", &cmdash::RobotParams::min_dark_height_mm)
+      .def_rw("dip_samples", &cmdash::RobotParams::dip_samples)
       .def_rw("bottom_tolerance", &cmdash::RobotParams::bottom_tolerance)
       .def_rw("robot_height_mm", &cmdash::RobotParams::robot_height_mm)
       .def_rw("min_width_mm", &cmdash::RobotParams::min_width_mm)

@@ -67,6 +67,7 @@ RobotDetector::RobotDetector(int width, int height, const RobotParams& params, c
   top_.assign(nc, 0.0f);
   green_start_.assign(nc, 0);
   occluded_.assign(nc, 0);
+  hull_.assign(nc, 0);
   stretches_.assign(nc * kMaxStretches, Stretch{});
   nstretch_.assign(nc, 0);
   groups_.assign(nc * kMaxStretches, Group{});
@@ -79,7 +80,7 @@ RobotDetector::RobotDetector(int width, int height, const RobotParams& params, c
 
 std::size_t RobotDetector::memory_bytes() const {
   return grid_.size() + top_.size() * sizeof(float) + green_start_.size() * sizeof(int) +
-         occluded_.size() + stretches_.size() * sizeof(Stretch) + nstretch_.size() + groups_.size() * sizeof(Group) +
+         occluded_.size() + hull_.size() * sizeof(int) + stretches_.size() * sizeof(Stretch) + nstretch_.size() + groups_.size() * sizeof(Group) +
          (below_row_.size() + row_tmp_.size()) * sizeof(int) + (robots_.size() + candidates_.size()) * sizeof(RobotPercept) + keep_.size();
 }
 
@@ -259,6 +260,7 @@ void RobotDetector::find_boundary(const Camera& camera) {
   }
   for (int i = 0; i < ncols_; ++i) top_[static_cast<std::size_t>(i)] = static_cast<float>(nrows_);
   if (nvalid == 0) return;
+  mark_dips();
   // A free column's edge is its own green start; an occluded column's (or one without field) is
   // interpolated between the nearest free columns, and runs on flat beyond the last of them.
   const bool use_occluded = nfree < 2;
@@ -281,6 +283,76 @@ void RobotDetector::find_boundary(const Camera& camera) {
   }
   for (int k = prev + 1; k < ncols_; ++k)
     top_[static_cast<std::size_t>(k)] = static_cast<float>(green_start_[static_cast<std::size_t>(prev)]);
+}
+
+void RobotDetector::mark_dips() {
+  // The carpet is a convex polygon on the ground, and a camera maps the part in front of it to a
+  // convex region of the image: the field's edge is a convex function of the grid column (rows
+  // grow downwards). Whatever stands in front of the edge can only lower a column's green start,
+  // whatever its colour, so the edge is the greatest convex function under the green starts (their
+  // lower hull), and a column whose green start lies clearly below it is hidden by an occluder:
+  // a black robot against the dark background as well as a white one. Green starts under a
+  // landmark (a goal's floor, which is carpet beyond the field's rectangle; a beacon's foot) are
+  // left out of the hull.
+  const std::size_t stride = static_cast<std::size_t>(max_cols_);
+  int nh = 0;
+  hull_ok_ = false;
+  auto gs = [&](int i) { return static_cast<double>(green_start_[static_cast<std::size_t>(i)]); };
+  for (int i = 0; i < ncols_; ++i) {
+    const int g = green_start_[static_cast<std::size_t>(i)];
+    if (g >= nrows_) continue;
+    if (g > 0 && grid_[static_cast<std::size_t>(g - 1) * stride + static_cast<std::size_t>(i)] == R(PixelRole::Landmark))
+      continue;
+    // Monotone chain, lower hull: drop the last point while it lies on or above the chord.
+    while (nh >= 2) {
+      const int a = hull_[static_cast<std::size_t>(nh - 2)], b = hull_[static_cast<std::size_t>(nh - 1)];
+      const double cross = (b - a) * (gs(i) - gs(a)) - (gs(b) - gs(a)) * (i - a);
+      if (cross > 0) break;
+      --nh;
+    }
+    hull_[static_cast<std::size_t>(nh++)] = i;
+  }
+  if (nh < 2) return;
+  hull_ok_ = true;
+  for (int k = 0; k + 1 < nh; ++k) {
+    const int a = hull_[static_cast<std::size_t>(k)], b = hull_[static_cast<std::size_t>(k + 1)];
+    for (int i = a + 1; i < b; ++i) {
+      const int g = green_start_[static_cast<std::size_t>(i)];
+      const double edge = gs(a) + (gs(b) - gs(a)) * (i - a) / (b - a);
+      if (g < nrows_ && g > edge + params_.dip_samples) occluded_[static_cast<std::size_t>(i)] |= kDip;
+    }
+  }
+}
+
+bool RobotDetector::stands(const Group& g, const Camera& camera) const {
+  // Its top as high above the ground as a robot at least, were it standing at its foot's distance
+  // (horizontal distances from the camera, mm): a ray that meets the ground at r_top passes over
+  // the foot's distance r_foot at height h (1 - r_foot / r_top). A flat shadow's top is its far
+  // end on the ground, so its height there is low; above the horizon it stands.
+  double uf, vf, ut, vt, xf, yf, xt, yt;
+  grid_point(0.5 * (g.i0 + g.i1), g.bottom + 0.5, &uf, &vf);
+  grid_point(0.5 * (g.i0 + g.i1), g.top - 0.5, &ut, &vt);
+  if (!camera.ground_point(uf, vf, &xf, &yf)) return false;
+  if (!camera.ground_point(ut, vt, &xt, &yt)) return true;
+  const double cx = camera.T[0][3], cy = camera.T[1][3], h = camera.T[2][3];
+  const double rf = std::hypot(xf - cx, yf - cy), rt = std::hypot(xt - cx, yt - cy);
+  if (rt <= rf) return false;
+  return h * (1.0 - rf / rt) >= params_.min_dark_height_mm;
+}
+
+bool RobotDetector::past_border(const Group& g) const {
+  // Robots stand on the field, in front of its edge: one that reaches up to the edge hides it, so
+  // its columns' green starts dip under the field's convex edge. A group reaching the edge whose
+  // columns show the edge itself (green starts on the convex edge) stands beyond it: a wall, a
+  // person's legs, whatever its colours.
+  if (!hull_ok_) return false;
+  int on_edge = 0, n = 0;
+  for (int i = g.i0; i <= g.i1; ++i) {
+    if (green_start_[static_cast<std::size_t>(i)] >= nrows_) continue;
+    ++n;
+    on_edge += (occluded_[static_cast<std::size_t>(i)] & kDip) == 0;
+  }
+  return n > 0 && on_edge * 2 > n;
 }
 
 void RobotDetector::scan_columns() {
@@ -703,8 +775,17 @@ void RobotDetector::form_box(int gi, const ImageView& map, const Camera& camera)
   // The white base of a beacon, under its coloured bands (a robot in front of a goal has its
   // uniform and dark parts too).
   if (g.landmarks * 2 > g.count && g.uniform == 0) return;
-  if (g.colour < params_.min_colour_fraction * g.samples || g.colour == 0) return;  // shadow, background
   const bool touches = g.touches * 2 >= g.count;
+  if (touches && past_border(g)) return;
+  if (g.colour < params_.min_colour_fraction * g.samples || g.colour == 0) {
+    // Dark: a black or dark grey robot, or a shadow, or the background. Geometry tells them apart:
+    // it hides the field's edge (the columns dip under the field's convex boundary), or it stands
+    // up from the ground at its own distance.
+    int dips = 0;
+    for (int i = g.i0; i <= g.i1; ++i) dips += (occluded_[static_cast<std::size_t>(i)] & kDip) != 0;
+    const bool hides_edge = touches && dips * 2 >= g.i1 - g.i0 + 1;
+    if (!hides_edge && !stands(g, camera)) return;
+  }
   double range0, dist0;
   if (!ground_range(0.5 * (g.i0 + g.i1), g.bottom + 0.5, camera, &range0, &dist0)) return;
   int top = g.top;

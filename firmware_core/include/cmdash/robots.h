@@ -77,8 +77,14 @@ struct RobotParams {
   double overhang_mm = 150.0;         // a head overhangs the legs' columns by at most this
   double top_gap_mm = 110.0;          // dark gaps (visor, neck) bridged when following a robot's
                                       // colours up past the field boundary
-  double min_colour_fraction = 0.08;  // share of a group's samples that must be robot colours (white,
-                                      // red, blue): shadows and the background are only dark
+  double min_colour_fraction = 0.08;  // a group with a smaller share of robot colours (white, red,
+                                      // blue) is "dark" (a black or dark grey ERS-7, a shadow, the
+                                      // background): kept only on geometric evidence that it stands
+  double min_dark_height_mm = 100.0;  // a dark group stands when its top, at its foot's distance,
+                                      // is at least this high (a fallen ERS-7 is about 160 mm):
+                                      // a shadow lies flat, so its top is near the ground
+  double dip_samples = 1.5;           // a column's green start this far (grid samples) below the
+                                      // field's convex boundary is hidden by something standing
   double min_width_mm = 60.0;
   double max_width_mm = 600.0;
   double min_height_mm = 60.0;
@@ -163,6 +169,11 @@ class RobotDetector {
   void sample_grid(const ImageView& map);
   void remove_lines(const Camera& camera);
   void find_boundary(const Camera& camera);
+  void mark_dips();
+  bool stands(const Group& g, const Camera& camera) const;
+  bool past_border(const Group& g) const;
+  static constexpr std::uint8_t kDip = 2;  // occluded_ bit: the green start dips under the convex edge
+  bool hull_ok_ = false;                   // the last frame's convex edge was found
   bool bridged(const Group& a, const Group& b) const;
   void scan_columns();
   void merge_groups(const Camera& camera);
@@ -198,6 +209,7 @@ class RobotDetector {
   std::vector<float> top_;             // field boundary per column
   std::vector<int> green_start_;       // per column, first green run start (or nrows)
   std::vector<std::uint8_t> occluded_; // per column: the green start is an occluder's foot
+  std::vector<int> hull_;              // scratch: columns on the field's convex boundary
   static constexpr int kMaxStretches = 4;
   std::vector<Stretch> stretches_;     // kMaxStretches per column
   std::vector<std::uint8_t> nstretch_;
