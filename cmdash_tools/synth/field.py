@@ -9,6 +9,7 @@ frame does not depend on how many frames come before it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -36,13 +37,17 @@ def frame_rng(seed: int, index: int) -> np.random.Generator:
 
 
 def render_frame(fld: Field, cam: Camera, renderer: FieldRenderer, rng: np.random.Generator,
-                 coeffs: np.ndarray | None, roll_max: float):
-    """One frame: (YUV uint8 (H, W, 3), mask (H, W), FrameSpec, truth dict, Render)."""
-    spec = sample_frame(rng, fld, roll_max)
-    scene = Scene(fld, spec.robots, spec.ball, spec.lighting)
+                 coeffs: np.ndarray | None, roll_max: float, variation: bool = True):
+    """One frame: (YUV uint8 (H, W, 3), mask (H, W), FrameSpec, truth dict, Render). `variation`:
+    draw what real fields vary (docs/synth.md "Variation"); False renders the plain field."""
+    spec = sample_frame(rng, fld, roll_max, variation)
+    if spec.line_width is not None:
+        fld = dataclasses.replace(fld, line_width=spec.line_width)  # this frame's paint width
+    scene = Scene(fld, spec.robots, spec.ball, spec.lighting, spec.surround)
     T_fc = field_from_robot(spec.robot_pose) @ spec.T_robot_camera
     rend = renderer.render(scene, T_fc)
-    yuv = renderer.sensor(rend.true_yuv, rng, coeffs, spec.blur_sigma, spec.noise_sigma)
+    yuv = renderer.sensor(rend.true_yuv, rng, coeffs, spec.blur_sigma, spec.noise_sigma,
+                          spec.motion_px, spec.motion_angle)
     truth = FrameTruth(fld, scene, cam.with_pose(spec.T_robot_camera), spec.robot_pose).all(rend)
     return yuv, rend.mask, spec, truth, rend
 
@@ -56,28 +61,29 @@ def check_outputs(out: str | Path, distortion: bool, force: bool) -> Path:
     return side
 
 
-def _render_init(seed: int, supersample: int, coeffs, roll_deg: float):
+def _render_init(seed: int, supersample: int, coeffs, roll_deg: float, variation: bool = True):
     """A worker's state for `synth field` (cmdash_tools.parallel): the field, the camera, its own renderer."""
     cam = load_camera()
-    return load_field(), cam, FieldRenderer(cam, supersample), seed, coeffs, math.radians(roll_deg)
+    return load_field(), cam, FieldRenderer(cam, supersample), seed, coeffs, math.radians(roll_deg), variation
 
 
 def _render_work(state, k: int) -> tuple:
     """Frame k, drawn from its own stream: (yuv, mask, camera pose, robot pose, truth, its spec as JSON)."""
-    fld, cam, renderer, seed, coeffs, roll = state
-    yuv, mask, spec, truth, _ = render_frame(fld, cam, renderer, frame_rng(seed, k), coeffs, roll)
+    fld, cam, renderer, seed, coeffs, roll, variation = state
+    yuv, mask, spec, truth, _ = render_frame(fld, cam, renderer, frame_rng(seed, k), coeffs, roll, variation)
     return yuv, mask, spec.T_robot_camera, spec.robot_pose, truth, spec.to_json()
 
 
 def render_field_set(out: str | Path, frames: int, seed: int, roll_deg: float = 3.0, distortion: bool = True,
                      force: bool = False, supersample: int = 3, coefficients_seed: int | None = None,
                      on_frame: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
-                     workers: int | None = 1, dask: str | None = None) -> dict:
+                     workers: int | None = 1, dask: str | None = None, variation: bool = True) -> dict:
     """Render `frames` frames into the image set `out` (and `out`.distortion.json unless
     distortion=False). `roll_deg` bounds the camera's roll (deg). The distortion is that of synthetic
     camera `coefficients_seed` (default: `seed`), the same camera as a uniform set of that seed. `on_frame(k, yuv, mask)` is
     called after each frame (progress, contact sheets). `workers` / `dask`: how the frames are spread
     (cmdash_tools.parallel); every frame comes from its own random stream, so the set does not depend on it.
+    `variation` draws what real fields vary (docs/synth.md "Variation"; False: the plain field).
     Returns the summary of the command."""
     from ..parallel import map_frames
 
@@ -91,10 +97,11 @@ def render_field_set(out: str | Path, frames: int, seed: int, roll_deg: float = 
     t0 = time.perf_counter()
     meta = {"generator": {"tool": GENERATOR, "seed": int(seed), "supersample": supersample,
                           "roll_max_deg": float(roll_deg), "distorted": bool(distortion),
-                          "distortion_camera": kseed if distortion else None}}
+                          "distortion_camera": kseed if distortion else None, "variation": bool(variation)}}
     with ImageSetWriter(out, kind="field", camera=cam.intrinsics_dict(), classes=CANONICAL_CLASSES,
                         force=force, extra_meta=meta) as w, \
-            map_frames(frames, _render_init, (int(seed), int(supersample), coeffs, float(roll_deg)), _render_work,
+            map_frames(frames, _render_init, (int(seed), int(supersample), coeffs, float(roll_deg), bool(variation)),
+                       _render_work,
                        workers, dask) as results:
         for k, (yuv, mask, camera_pose, robot_pose, truth, spec_json) in results:
             w.add(f"{k + 1:06d}", yuv, mask=mask, camera_pose=camera_pose, robot_pose=robot_pose,
