@@ -61,5 +61,6 @@ void bind_segmentation(nb::module_& m);
 void bind_lines(nb::module_& m);
 void bind_robots(nb::module_& m);
 void bind_motion(nb::module_& m);
+void bind_localization(nb::module_& m);
 
 }  // namespace cmdash_bind

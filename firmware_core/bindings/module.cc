@@ -9,4 +9,5 @@ NB_MODULE(_core, m) {
   cmdash_bind::bind_lines(m);
   cmdash_bind::bind_robots(m);
   cmdash_bind::bind_motion(m);
+  cmdash_bind::bind_localization(m);
 }
