@@ -6,3 +6,4 @@ from .groups import main  # noqa: F401
 from . import (  # noqa: F401,E402
     bench, chroma, colortable, coretools, demo, odometry, overhead_cmds, synth_scene, tables_cmds, vision,
 )
+from . import localization  # noqa: F401,E402

@@ -162,6 +162,25 @@ def step_vision(out: Path, rep: Report) -> dict:
             "targets": {k: t["value"] for k, t in s.get("targets", {}).items()}}
 
 
+def step_localization(out: Path, rep: Report) -> dict:
+    """Render a short run of the sample sets' camera (7), localize it with the core and score it (kept
+    short: 10 s at 5 frames/s; docs/localization.md has the held-out figures)."""
+    _cmd(["synth", "run", out / "run", "--seconds", "10", "--seed", "5", "--kidnaps", "1", "--rate", "5",
+          "--supersample", "1", "--coefficients-seed", "7"])
+    s = _cmd(["eval", "localization", "--tables", out / "tables", out / "run", "-o", out / "localization"])
+    rep.heading("Localization: a short rendered run with a kidnap")
+    m = s["filters"]
+    rep.table(["filter", "median mm (all frames)", "median deg", "kidnap recovered after s"],
+              [[k, v["all"]["median_mm"], v["all"]["median_deg"],
+                v["kidnaps"][0]["recovery_s"] if v["kidnaps"] else None] for k, v in m.items()],
+              "Monte Carlo localization with sensor resetting against its baselines (10 s: no settled figures)")
+    rep.image(_png(out / "localization" / "trajectory.png"), "localization_trajectory.png", "Truth, estimate, odometry")
+    _link(rep, "localization/index.html", "the full localization report")
+    return {"headline": f"median error {m['mcl']['all']['median_mm']:.0f} mm (dead reckoning "
+                        f"{m['dead_reckoning']['all']['median_mm']:.0f} mm)",
+            "targets": {}}
+
+
 def step_odometry(out: Path, rep: Report) -> dict:
     """Simulate a warm-up of a robot with hidden errors, fit it, and drive the square test."""
     _cmd(["synth", "warmup", out / "warmup.json", "--seed", "1"])
@@ -209,6 +228,6 @@ def _png(path: Path):
 
 
 STEPS = [("tables", step_tables), ("color calibration", step_color), ("correction", step_correct),
-         ("colour table", step_colortable), ("vision", step_vision),
+         ("colour table", step_colortable), ("vision", step_vision), ("localization", step_localization),
          ("odometry", step_odometry),
          ("overhead", step_overhead)]

@@ -18,7 +18,9 @@ from ..model.classes import CANONICAL_CLASSES
 from .atomic import atomic_dir, read_json, write_json
 
 FORMAT = "cmdash-imageset/1"
-KINDS = ("field", "uniform")
+KINDS = ("field", "uniform", "run")
+# A run (docs/formats.md "Runs") is a field set in time order: it serves wherever a field set does.
+SERVES = {"field": ("field", "run")}
 
 
 @dataclass
@@ -161,7 +163,7 @@ class ImageSet:
             raise DataError(self.json_path, "has no frames")
 
     def require_kind(self, kind: str) -> None:
-        if self.kind != kind:
+        if self.kind not in SERVES.get(kind, (kind,)):
             raise DataError(self.json_path, f"is a set of kind {self.kind!r}, this command needs kind {kind!r}")
 
 
