@@ -153,7 +153,11 @@ LocalizationStatus Localizer::update(const Pose2& odometry, const LocalizationPe
     resample_low_variance(&s_, &scratch_, &rng_);
     if (p_.resetting && long_avg_ > 0) {
       double share = p_.reset_gain * (1.0 - short_avg_ / long_avg_);
-      share = share < p_.reset_floor ? p_.reset_floor : share > p_.max_reset ? p_.max_reset : share;
+      // The floor is there to leave the field's mirror image, which only a beacon or a goal post can
+      // tell apart: with symmetric percepts alone (lines, corners, the circle) it would only seed
+      // mirror-image clusters that outweigh a true one drifting on odometry (a blocked robot).
+      const double floor = (obs.n_beacons + obs.n_posts) > 0 ? p_.reset_floor : 0.0;
+      share = share < floor ? floor : share > p_.max_reset ? p_.max_reset : share;
       const int count = static_cast<int>(share * s_.n + 0.5);
       if (count > 0) r.resets = sensor_reset(p_, f_, tables_, obs, eval_, count, &s_, &rng_);
     }

@@ -56,7 +56,7 @@ struct LocalizationParams {
   double alpha_long = 0.03;
   double reset_gain = 1.0;         // share replaced = gain * (1 - short / long), at most max_reset
   double max_reset = 0.5;
-  double reset_floor = 0.02;       // share replaced in every update with percepts, however well it goes:
+  double reset_floor = 0.02;       // share replaced in every update that sees a beacon or a goal post:
                                    // a filter settled on a wrong pose (the field's mirror image) finds
                                    // its way out only through samples drawn from the percepts
   int reset_candidates = 6;        // poses drawn per replaced sample; the likeliest is kept
