@@ -8,12 +8,14 @@ def test_demo_end_to_end(tmp_path, cli):
     r = cli(["demo", out, "--json"])
     assert r.exit_code == 0, r.stderr
     s = json.loads(r.stdout)
-    assert set(s["steps"]) == {"tables", "color calibration", "correction", "colour table", "vision", "odometry",
-                               "overhead"}
+    assert set(s["steps"]) == {"tables", "color calibration", "correction", "colour table", "vision", "localization",
+                               "odometry", "overhead"}
     page = (out / "index.html").read_text()
-    for img in ("color_radial_U.png", "segmentation.png", "odometry_square.png", "overhead_overlay_report.png"):
+    for img in ("color_radial_U.png", "segmentation.png", "odometry_square.png", "overhead_overlay_report.png",
+                "localization_trajectory.png"):
         assert img in page and (out / img).is_file()
     assert any(p.name.startswith("vision_overlay_") for p in out.iterdir())
+    assert "localization/index.html" in page and (out / "localization" / "index.html").is_file()
     # The bundle it built holds every deployable table and passes inspection.
     r = cli(["tables", "inspect", out / "tables", "--json"])
     assert set(json.loads(r.stdout)["tables"]) >= {"radius", "correction_y", "correction_u", "correction_v",
