@@ -108,6 +108,7 @@ void bind_landmarks(nb::module_& m) {
       .def_rw("beacon_base_mm", &P::beacon_base_mm)
       .def_rw("beacon_radius_mm", &P::beacon_radius_mm)
       .def_rw("goal_height_mm", &P::goal_height_mm)
+      .def_rw("post_spacing_mm", &P::post_spacing_mm)
       .def_rw("min_band_area", &P::min_band_area)
       .def_rw("max_band_regions", &P::max_band_regions)
       .def_rw("band_gap_px", &P::band_gap_px)
@@ -117,8 +118,10 @@ void bind_landmarks(nb::module_& m) {
       .def_rw("min_goal_area", &P::min_goal_area)
       .def_rw("goal_region_share", &P::goal_region_share)
       .def_rw("contact_search_px", &P::contact_search_px)
+      .def_rw("line_px", &P::line_px)
       .def_rw("post_rise_px", &P::post_rise_px)
       .def_rw("post_rise_rel", &P::post_rise_rel)
+      .def_rw("post_height_ratio", &P::post_height_ratio)
       .def_rw("cue_agreement", &P::cue_agreement)
       .def_rw("max_range_mm", &P::max_range_mm);
   using C = cmdash::LandmarkClasses;

@@ -60,25 +60,41 @@ void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int
         top_[k] = v;
         break;
       }
-    for (int v = bottom_[k] + 1; v < height_ && v <= bottom_[k] + 1 + params_.contact_search_px; ++v) {
-      const int c = map_->row(v)[u];
-      if (c == 0) continue;
-      contact_[k] = c == classes_.green;
-      break;
-    }
+    contact_[k] = carpet_below(u, bottom_[k]);
     top_ok_[k] = top_[k] > 0 && map_->row(top_[k] - 1)[u] != cls;
   }
   // Steps 3-4: a post at each end; one post when both ends find the same.
   PostPercept a, b;
   const bool fa = find_post(g, true, camera, &a);
   const bool fb = find_post(g, false, camera, &b);
-  if (fa) g.posts[g.num_posts++] = a;
-  if (fb && !(fa && std::fabs(a.image[0] - b.image[0]) <= 2.0)) g.posts[g.num_posts++] = b;
+  // A goal's posts stand post_spacing_mm apart: two found much nearer are one post seen twice
+  // (keep the nearer, the lower in the image).
+  const bool same = fa && fb && std::hypot(a.ground[0] - b.ground[0], a.ground[1] - b.ground[1]) < 0.5 * params_.post_spacing_mm;
+  if (same) {
+    g.posts[g.num_posts++] = a.distance <= b.distance ? a : b;
+  } else {
+    if (fa) g.posts[g.num_posts++] = a;
+    if (fb) g.posts[g.num_posts++] = b;
+  }
   if (num_goals_ >= static_cast<int>(goals_.size())) {
     ++dropped_;
     return;
   }
   goals_[static_cast<std::size_t>(num_goals_++)] = g;
+}
+
+// Whether the ground follows below pixel (u, v): within contact_search_px unnamed pixels and a field
+// line (the goal line runs along the posts' front: its white, at most line_px, lies between), green.
+bool LandmarkDetector::carpet_below(int u, int v) const {
+  int unnamed = 0, white = 0;
+  for (int r = v + 1; r < height_; ++r) {
+    const int c = map_->row(r)[u];
+    if (c == classes_.green) return true;
+    if (c == 0 && ++unnamed <= params_.contact_search_px) continue;
+    if (c == classes_.white && ++white <= params_.line_px) continue;
+    return false;
+  }
+  return false;
 }
 
 bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& camera, PostPercept* out) const {
@@ -112,16 +128,12 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   int vbase = -1;
   for (int u = std::min(p0, p1); u <= std::max(p0, p1); ++u) vbase = std::max(vbase, bottom_[static_cast<std::size_t>(u)]);
   // Beside the post, outwards, the carpet: not the image's edge, not something in front.
+  // A post at the image's edge may go on beyond it (the goal's nearest part is then out of view).
+  if (std::min(p0, p1) == 0 || std::max(p0, p1) == width_ - 1) return false;
   const int uo = p0 - step;
   if (uo < 0 || uo >= width_) return false;
-  bool carpet = false;
-  for (int v = vbase; v < height_ && v <= vbase + 1 + params_.contact_search_px; ++v) {
-    const int c = map_->row(v)[uo];
-    if (c == 0) continue;
-    carpet = c == classes_.green;
-    break;
-  }
-  if (!carpet) return false;
+  // One row lower: beside a far post the carpet ends a pixel or so behind it (the floor beyond).
+  if (!carpet_below(uo, vbase)) return false;
   const double uc = 0.5 * (p0 + p1), vb = vbase + 0.5;
   // The base on the ground, and, where the post's top is in the image, the top at the goal's height.
   double gx, gy;
@@ -132,6 +144,8 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   out->top_cue = false;
   const int um = static_cast<int>(std::floor(uc + 0.5));
   const std::size_t km = static_cast<std::size_t>(um);
+  // The post rises above the camera (300 mm over at most 290): its colour crosses the horizon.
+  if (top_[km] < 0 || camera.below_horizon(uc, top_[km] - 0.5) >= 0) return false;
   if (top_ok_[km] && top_[km] >= 0) {
     const double us[2] = {uc, uc}, vs[2] = {vb, top_[km] - 0.5}, zs[2] = {0.0, params_.goal_height_mm};
     double d2, b2[2], rms;
@@ -146,6 +160,15 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   out->ground[1] = cxy[1] + d * bearing[1];
   out->distance = std::hypot(out->ground[0], out->ground[1]);
   if (out->distance > params_.max_range_mm) return false;
+  // A post is as tall in the image as the goal's height at its range (coloured tape, a wall, a
+  // blue robot's side are not): within post_height_ratio, or no taller where the image cuts its top.
+  const double q0[3] = {out->ground[0], out->ground[1], 0.0}, q1[3] = {out->ground[0], out->ground[1], params_.goal_height_mm};
+  double u0, v0, u1, v1;
+  if (camera.project(q0, &u0, &v0) && camera.project(q1, &u1, &v1)) {
+    const double want = std::hypot(u1 - u0, v1 - v0), seen = vb - (top_[km] - 0.5);
+    if (seen > params_.post_height_ratio * want + 1.0) return false;
+    if (top_ok_[km] && seen * params_.post_height_ratio + 1.0 < want) return false;
+  }
   out->image[0] = uc;
   out->image[1] = vb;
   out->left = left;
