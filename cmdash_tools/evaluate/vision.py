@@ -436,6 +436,7 @@ def _eval_work(state, i: int) -> tuple:
     import time
 
     from ..detect.frame import detect_lines, detect_robots, robot_boxes
+    from ..detect.landmarks import detect_landmarks
 
     imageset, src, line_params, baselines, draw_ids = state
     truth = imageset.frames[i].truth or {}
@@ -448,8 +449,6 @@ def _eval_work(state, i: int) -> tuple:
     det = detect_lines(cm, cam, src.classes, params=line_params, occluders=boxes, frame=yuv)
     dt = time.perf_counter() - t0
     det.update(rb)
-    from ..detect.landmarks import detect_landmarks
-
     t0 = time.perf_counter()
     det.update(detect_landmarks(cm, cam, src.classes))
     dt_landmarks = time.perf_counter() - t0
@@ -536,11 +535,11 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
                              _eval_work, workers, dask)
         bar = progress(results) if progress else contextlib.nullcontext(results)
         with results, bar as frames_iter:
-            for i, (det, dt, base, dt_base, robot_base, drawing, dt_lm) in frames_iter:
+            for i, (det, dt, base, dt_base, robot_base, drawing, dt_landmarks) in frames_iter:
                 fr = imageset.frames[i]
                 truth = fr.truth or {}
                 t_ours += dt
-                t_landmarks += dt_lm
+                t_landmarks += dt_landmarks
                 pairs.append((truth, det))
                 doc_frames.append({"id": fr.id, "detections": det})
                 if base is not None:

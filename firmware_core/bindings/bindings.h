@@ -61,6 +61,7 @@ void bind_segmentation(nb::module_& m);
 void bind_lines(nb::module_& m);
 void bind_robots(nb::module_& m);
 void bind_motion(nb::module_& m);
+void bind_localization(nb::module_& m);
 void bind_landmarks(nb::module_& m);
 void bind_world(nb::module_& m);
 

@@ -9,6 +9,7 @@ NB_MODULE(_core, m) {
   cmdash_bind::bind_lines(m);
   cmdash_bind::bind_robots(m);
   cmdash_bind::bind_motion(m);
+  cmdash_bind::bind_localization(m);
   cmdash_bind::bind_landmarks(m);
   cmdash_bind::bind_world(m);
 }
