@@ -21,7 +21,7 @@ def test_round_trip_every_kind(rng):
         data = T.encode_table(kind, a)
         h, b = T.decode_table(data, "mem", kind)
         assert h.kind == kind and np.array_equal(a, b)
-        assert h.crc32 == zlib.crc32(data[32:])
+        assert h.version == 2 and h.crc32 == zlib.crc32(data[32:], zlib.crc32(data[:28]))
 
 
 def test_core_accepts_what_python_writes(rng):
@@ -46,6 +46,47 @@ def test_python_and_core_refuse_every_corruption(rng):
         assert core._core.parse_table(np.frombuffer(good[:n], np.uint8), code)[0] != 0, n
         with pytest.raises(DataError):
             T.decode_table(good[:n], "mem", "correction")
+
+
+def _header_rewrites(good: bytes):
+    """Every self-consistent header that keeps the payload length: each kind, each dtype, every
+    factorisation of the element count into three dims (the original left out)."""
+    magic, version, kind0, *dims0, dtype0, res, length, crc = T.HEADER.unpack_from(good)
+    for kind in T.KINDS.values():
+        for dtype, dt in T.DTYPES.items():
+            n = length // dt.itemsize
+            for d0 in (d for d in range(1, n + 1) if n % d == 0):
+                for d1 in (d for d in range(1, n // d0 + 1) if (n // d0) % d == 0):
+                    dims = (d0, d1, n // d0 // d1)
+                    if (kind, dtype, dims) != (kind0, dtype0, tuple(dims0)):
+                        yield kind, T.HEADER.pack(magic, version, kind, *dims, dtype, res, length, crc) + good[32:]
+
+
+def test_python_and_core_refuse_every_header_rewrite_that_keeps_the_length(rng):
+    """Permuted dims (32x64x64 -> 64x32x64), other kinds, other dtypes: refused by both readers when read
+    as the kind the header claims (version 1 accepted those whose kind and dtype agree)."""
+    good = T.encode_table("correction", rng.integers(0, 256, (3, 256), dtype=np.uint8))
+    by_crc = 0
+    for kind, bad in _header_rewrites(good):
+        status, name = core._core.parse_table(np.frombuffer(bad, np.uint8), kind)
+        assert status != 0, T.HEADER.unpack_from(bad)
+        by_crc += "checksum" in name
+        with pytest.raises(DataError):
+            T.decode_table(bad, "mem", T.KIND_NAMES[kind])
+    assert by_crc > 100
+
+
+def test_version_one_is_refused_saying_how_to_rebuild(rng):
+    a = rng.integers(0, 256, (3, 256), dtype=np.uint8).tobytes()
+    v1 = T.HEADER.pack(b"CMDT", 1, 2, 3, 256, 1, 1, 0, len(a), zlib.crc32(a)) + a
+    with pytest.raises(DataError, match="version 1 table.*rebuild it"):
+        T.decode_table(v1, "mem", "correction")
+    assert "rebuild" in core._core.parse_table(np.frombuffer(v1, np.uint8), 2)[1]
+
+
+def test_a_tekkotsu_map_given_as_a_table_points_to_tables_import():
+    with pytest.raises(DataError, match="tables import"):
+        T.decode_table(b"TMAP\nYUV'8\n16 64 64\n" + bytes(64), "x.tm")
 
 
 def test_bundle_write_inspect_and_extend(tmp_path, cli):

@@ -30,10 +30,10 @@ def cmd(*args) -> dict:
 
 def table(path: Path, shape=None) -> np.ndarray:
     """A cmdash table read from its documented header (magic, version, kind, 3 dims, dtype, reserved,
-    length, CRC-32), not through the toolkit."""
+    length, CRC-32 of header bytes 0-27 and the payload), not through the toolkit."""
     b = path.read_bytes()
     magic, _version, _kind, d0, d1, d2, dtype, _res, length, crc = struct.unpack("<4sHH3IHHII", b[:32])
-    assert magic == b"CMDT" and dtype == 1 and length == len(b) - 32 and zlib.crc32(b[32:]) == crc
+    assert magic == b"CMDT" and dtype == 1 and length == len(b) - 32 and zlib.crc32(b[32:], zlib.crc32(b[:28])) == crc
     a = np.frombuffer(b[32:], np.uint8).reshape(d0, d1, d2)
     return a.reshape(shape) if shape is not None else a
 

@@ -1,8 +1,8 @@
 """Deployable tables: the binary container (docs/formats.md, "Tables") and the bundle manifest.
 
-One binary table: a 32-byte little-endian header (magic "CMDT", version, kind, three dims, dtype,
-reserved, payload length, CRC-32 of the payload) followed by the payload. The dims are the payload
-array's C-order shape padded with 1s. A bundle is a folder of tables with one `manifest.json`
+One binary table: a 32-byte little-endian header (magic "CMDT", version 2, kind, three dims, dtype,
+reserved, payload length, CRC-32 of the header's first 28 bytes and the payload) followed by the
+payload. The dims are the payload array's C-order shape padded with 1s. A bundle is a folder of tables with one `manifest.json`
 (`cmdash-tables/1`) holding each table's file, kind, shape, checksum and provenance.
 """
 
@@ -24,9 +24,14 @@ from ..errors import DataError
 from .atomic import atomic_dir, read_input, read_json, write_bytes, write_json
 
 MAGIC = b"CMDT"
-VERSION = 1
+VERSION = 2
 HEADER = struct.Struct("<4sHH3IHHII")
 assert HEADER.size == 32
+CRC_OFFSET = 28  # the CRC covers header bytes [0, 28), then the payload
+# Said when a version 1 table (CRC of the payload only) is met: how to get a version 2 one.
+REBUILD = ("version 1 table: its header is not checksummed, rebuild it with the command that wrote it "
+           "(calibrate color, train colortable, fit odometry or tables import; its manifest entry's "
+           "provenance names the input)")
 KINDS = {"radius": 1, "correction": 2, "colortable": 3, "odometry": 4, "kick": 5}
 KIND_NAMES = {v: k for k, v in KINDS.items()}
 DTYPES = {1: np.dtype("<u1"), 2: np.dtype("<u2"), 3: np.dtype("<i2"), 4: np.dtype("<f4")}
@@ -57,8 +62,13 @@ def encode_table(kind: str, array: np.ndarray) -> bytes:
         raise ValueError("a table holds a non-empty array of at most 3 dimensions")
     dims = tuple(a.shape) + (1,) * (3 - a.ndim)
     payload = a.tobytes()
-    return HEADER.pack(MAGIC, VERSION, KINDS[kind], *dims, KIND_DTYPE[kind], 0, len(payload),
-                       zlib.crc32(payload)) + payload
+    head = HEADER.pack(MAGIC, VERSION, KINDS[kind], *dims, KIND_DTYPE[kind], 0, len(payload), 0)
+    return head[:CRC_OFFSET] + struct.pack("<I", table_crc32(head, payload)) + payload
+
+
+def table_crc32(header: bytes, payload: bytes) -> int:
+    """The checksum a table's header holds: CRC-32 (zlib's) of header bytes [0, 28), then the payload."""
+    return zlib.crc32(payload, zlib.crc32(header[:CRC_OFFSET]))
 
 
 def decode_table(data: bytes, source: str | Path, expected_kind: str | None = None) -> tuple[TableHeader, np.ndarray]:
@@ -67,9 +77,14 @@ def decode_table(data: bytes, source: str | Path, expected_kind: str | None = No
         raise DataError(source, f"too short for a table header ({len(data)} bytes)")
     magic, version, kind, d0, d1, d2, dtype, reserved, length, crc = HEADER.unpack_from(data)
     if magic != MAGIC:
+        if data.startswith(b"TMAP") or data.lstrip().startswith(b"[Colors]"):
+            raise DataError(source, "a Tekkotsu threshold map or CMVision colors.txt, not a cmdash table: "
+                                    "convert it with `cmdash tables import FILE -o TABLES`")
         raise DataError(source, "bad magic (not a cmdash table)")
+    if version == 1:
+        raise DataError(source, REBUILD)
     if version != VERSION:
-        raise DataError(source, f"unsupported table version {version}")
+        raise DataError(source, f"unsupported table version {version} (this tool reads version {VERSION})")
     if kind not in KIND_NAMES:
         raise DataError(source, f"unknown table kind {kind}")
     kname = KIND_NAMES[kind]
@@ -83,8 +98,8 @@ def decode_table(data: bytes, source: str | Path, expected_kind: str | None = No
     if min(dims) == 0 or d0 * d1 * d2 * DTYPES[dtype].itemsize != length:
         raise DataError(source, f"dimensions {dims} do not match the payload length {length}")
     payload = data[HEADER.size:]
-    if zlib.crc32(payload) != crc:
-        raise DataError(source, "checksum mismatch (corrupted table)")
+    if table_crc32(data, payload) != crc:
+        raise DataError(source, "checksum mismatch (corrupted header or payload)")
     arr = np.frombuffer(payload, dtype=DTYPES[dtype]).reshape(dims)
     if kname in KIND_NDIM:
         # A kind of fixed rank keeps it, even where a dimension is 1 (a 32x64x1 colour table).
@@ -224,7 +239,7 @@ class BundleWriter:
         data = encode_table(kind, array)
         a = np.asarray(array)
         entry = {"file": file or f"{name}.cmt", "kind": kind, "shape": list(a.shape), "bytes": len(data),
-                 "crc32": zlib.crc32(data[HEADER.size:]), "sha256": _sha256(data),
+                 "crc32": table_crc32(data, data[HEADER.size:]), "sha256": _sha256(data),
                  "provenance": {"tool": f"cmdash-tools {__version__}",
                                 "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
                                 **(provenance or {})}}

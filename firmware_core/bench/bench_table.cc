@@ -13,11 +13,11 @@ std::vector<std::uint8_t> colortable_buffer() {
   auto put32 = [&](std::size_t at, std::uint32_t v) {
     for (int i = 0; i < 4; ++i) b[at + i] = static_cast<std::uint8_t>(v >> (8 * i));
   };
-  b[4] = 1; b[5] = 0; b[6] = 3; b[7] = 0;
+  b[4] = cmdash::kTableVersion; b[5] = 0; b[6] = 3; b[7] = 0;
   put32(8, 64); put32(12, 64); put32(16, 64);
   b[20] = 1; b[21] = 0; b[22] = 0; b[23] = 0;
   put32(24, n);
-  put32(28, cmdash::crc32(b.data() + cmdash::kTableHeaderSize, n));
+  put32(28, cmdash::table_crc32(b.data(), n));
   return b;
 }
 

@@ -53,21 +53,28 @@ const char* table_status_name(TableStatus s) {
     case TableStatus::Ok: return "ok";
     case TableStatus::TooShort: return "too short for a table header";
     case TableStatus::BadMagic: return "bad magic (not a cmdash table)";
-    case TableStatus::BadVersion: return "unsupported table version";
+    case TableStatus::BadVersion:
+      return "unsupported table version (version 1 tables predate the header checksum: rebuild them)";
     case TableStatus::BadKind: return "wrong table kind";
     case TableStatus::BadDType: return "bad element type";
     case TableStatus::BadLength: return "length does not match the header (truncated or padded)";
     case TableStatus::BadDimensions: return "dimensions do not match the payload or the table kind";
-    case TableStatus::BadChecksum: return "checksum mismatch (corrupted payload)";
+    case TableStatus::BadChecksum: return "checksum mismatch (corrupted header or payload)";
   }
   return "unknown status";
 }
 
-std::uint32_t crc32(const std::uint8_t* data, std::size_t length) {
+std::uint32_t crc32_update(std::uint32_t crc, const std::uint8_t* data, std::size_t length) {
   static const std::array<std::uint32_t, 256> table = make_crc_table();
-  std::uint32_t c = 0xFFFFFFFFu;
+  std::uint32_t c = crc ^ 0xFFFFFFFFu;
   for (std::size_t i = 0; i < length; ++i) c = table[(c ^ data[i]) & 0xFFu] ^ (c >> 8);
   return c ^ 0xFFFFFFFFu;
+}
+
+std::uint32_t crc32(const std::uint8_t* data, std::size_t length) { return crc32_update(0, data, length); }
+
+std::uint32_t table_crc32(const std::uint8_t* table, std::size_t payload_length) {
+  return crc32_update(crc32(table, kTableCrcOffset), table + kTableHeaderSize, payload_length);
 }
 
 TableStatus parse_table(const std::uint8_t* buffer, std::size_t length, TableKind expected_kind,
@@ -96,7 +103,9 @@ TableStatus parse_table(const std::uint8_t* buffer, std::size_t length, TableKin
   }
   if (elements * dtype_size(h.dtype) != h.payload_length) return TableStatus::BadDimensions;
   h.crc32 = read_u32(buffer + 28);
-  if (crc32(buffer + kTableHeaderSize, h.payload_length) != h.crc32) return TableStatus::BadChecksum;
+  // The header is checked too: a header rewritten so that every field above still agrees (dims
+  // permuted, another kind of the same element type) fails here.
+  if (table_crc32(buffer, h.payload_length) != h.crc32) return TableStatus::BadChecksum;
   if (header) *header = h;
   if (payload) *payload = buffer + kTableHeaderSize;
   return TableStatus::Ok;

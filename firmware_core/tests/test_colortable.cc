@@ -17,7 +17,7 @@ std::vector<std::uint8_t> table_file(std::uint32_t ny, std::uint32_t nu, std::ui
   const std::uint32_t n = ny * nu * nv;
   std::vector<std::uint8_t> b(cmdash::kTableHeaderSize + n);
   std::memcpy(b.data(), "CMDT", 4);
-  b[4] = 1;
+  b[4] = cmdash::kTableVersion;
   b[6] = static_cast<std::uint8_t>(cmdash::TableKind::ColorTable);
   put_u32(b, 8, ny);
   put_u32(b, 12, nu);
@@ -25,7 +25,7 @@ std::vector<std::uint8_t> table_file(std::uint32_t ny, std::uint32_t nu, std::ui
   b[20] = 1;
   put_u32(b, 24, n);
   for (std::uint32_t i = 0; i < n; ++i) b[cmdash::kTableHeaderSize + i] = static_cast<std::uint8_t>((i * 7 + seed) % 5);
-  put_u32(b, 28, cmdash::crc32(b.data() + cmdash::kTableHeaderSize, n));
+  put_u32(b, 28, cmdash::table_crc32(b.data(), n));
   return b;
 }
 

@@ -26,7 +26,7 @@ std::vector<std::uint8_t> table_file(TableKind kind, std::uint32_t d0, std::uint
     for (int i = 0; i < 4; ++i) b[at + i] = static_cast<std::uint8_t>(v >> (8 * i));
   };
   std::memcpy(b.data(), "CMDT", 4);
-  put16(4, 1);
+  put16(4, cmdash::kTableVersion);
   put16(6, static_cast<std::uint16_t>(kind));
   put32(8, d0);
   put32(12, d1);
@@ -35,7 +35,7 @@ std::vector<std::uint8_t> table_file(TableKind kind, std::uint32_t d0, std::uint
   put16(22, 0);
   put32(24, static_cast<std::uint32_t>(payload.size()));
   std::copy(payload.begin(), payload.end(), b.begin() + cmdash::kTableHeaderSize);
-  put32(28, cmdash::crc32(payload.data(), payload.size()));
+  put32(28, cmdash::table_crc32(b.data(), payload.size()));
   return b;
 }
 

@@ -44,7 +44,7 @@ std::vector<std::uint8_t> make_table(const std::vector<double>& values, std::uin
   const auto n = static_cast<std::uint32_t>(values.size());
   std::vector<std::uint8_t> b(cmdash::kTableHeaderSize + 4 * n);
   std::memcpy(b.data(), "CMDT", 4);
-  b[4] = 1;
+  b[4] = cmdash::kTableVersion;
   b[6] = static_cast<std::uint8_t>(kind);
   put_u32(b, 8, n);
   put_u32(b, 12, 1);
@@ -57,7 +57,7 @@ std::vector<std::uint8_t> make_table(const std::vector<double>& values, std::uin
     std::memcpy(&bits, &f, 4);
     put_u32(b, cmdash::kTableHeaderSize + 4 * i, bits);
   }
-  put_u32(b, 28, cmdash::crc32(b.data() + cmdash::kTableHeaderSize, 4 * n));
+  put_u32(b, 28, cmdash::table_crc32(b.data(), 4 * n));
   return b;
 }
 

@@ -23,7 +23,7 @@ std::vector<std::uint8_t> make_table(std::uint32_t rows) {
   const std::uint32_t n = rows * 256;
   std::vector<std::uint8_t> b(cmdash::kTableHeaderSize + n);
   std::memcpy(b.data(), "CMDT", 4);
-  put_u16(b, 4, 1);
+  put_u16(b, 4, cmdash::kTableVersion);
   put_u16(b, 6, static_cast<std::uint16_t>(TableKind::Correction));
   put_u32(b, 8, rows);
   put_u32(b, 12, 256);
@@ -32,7 +32,7 @@ std::vector<std::uint8_t> make_table(std::uint32_t rows) {
   put_u16(b, 22, 0);
   put_u32(b, 24, n);
   for (std::uint32_t i = 0; i < n; ++i) b[cmdash::kTableHeaderSize + i] = static_cast<std::uint8_t>(i * 7 + 3);
-  put_u32(b, 28, cmdash::crc32(b.data() + cmdash::kTableHeaderSize, n));
+  put_u32(b, 28, cmdash::table_crc32(b.data(), n));
   return b;
 }
 
@@ -92,4 +92,51 @@ TEST(Table, RefusesEveryTruncation) {
   padded.push_back(0);
   EXPECT_EQ(cmdash::parse_table(padded.data(), padded.size(), TableKind::Correction, nullptr, nullptr),
             TableStatus::BadLength);
+}
+
+// Every header rewrite that keeps the payload length and agrees with itself (dims permuted or
+// refactored, another kind, another element type with dims scaled to the same byte count) is refused
+// when read as the kind the new header claims; before version 2 those whose kind and dtype agree
+// were accepted, since the CRC covered only the payload.
+TEST(Table, RefusesEveryHeaderRewriteThatKeepsThePayloadLength) {
+  const auto good = make_table(3);  // 3 x 256 x 1, u8: 768 bytes
+  const std::uint32_t bytes = 3 * 256;
+  int checked_by_crc = 0;
+  for (std::uint16_t kind = 1; kind <= 5; ++kind) {
+    for (std::uint16_t dtype = 1; dtype <= 4; ++dtype) {
+      const std::uint32_t esize = static_cast<std::uint32_t>(cmdash::dtype_size(static_cast<cmdash::DType>(dtype)));
+      const std::uint32_t n = bytes / esize;
+      for (std::uint32_t d0 = 1; d0 <= n; ++d0) {
+        if (n % d0 != 0) continue;
+        for (std::uint32_t d1 = 1; d1 <= n / d0; ++d1) {
+          if ((n / d0) % d1 != 0) continue;
+          const std::uint32_t d2 = n / d0 / d1;
+          if (kind == 2 && dtype == 1 && d0 == 3 && d1 == 256 && d2 == 1) continue;  // the original
+          auto b = good;
+          put_u16(b, 6, kind);
+          put_u32(b, 8, d0);
+          put_u32(b, 12, d1);
+          put_u32(b, 16, d2);
+          put_u16(b, 20, dtype);
+          const auto s = cmdash::parse_table(b.data(), b.size(), static_cast<TableKind>(kind), nullptr, nullptr);
+          ASSERT_NE(s, TableStatus::Ok) << kind << " " << dtype << " " << d0 << "x" << d1 << "x" << d2;
+          if (s == TableStatus::BadChecksum) ++checked_by_crc;
+        }
+      }
+    }
+  }
+  EXPECT_GT(checked_by_crc, 100);  // the rewrites that only the header's checksum catches
+}
+
+TEST(Table, RefusesVersionOne) {
+  auto b = make_table(2);
+  put_u16(b, 4, 1);
+  // As a version 1 writer sealed it: the CRC of the payload alone.
+  put_u32(b, 28, cmdash::crc32(b.data() + cmdash::kTableHeaderSize, 2 * 256));
+  EXPECT_EQ(cmdash::parse_table(b.data(), b.size(), TableKind::Correction, nullptr, nullptr), TableStatus::BadVersion);
+}
+
+TEST(Table, Crc32UpdateChains) {
+  const std::uint8_t s[] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
+  EXPECT_EQ(cmdash::crc32_update(cmdash::crc32(s, 4), s + 4, 5), 0xCBF43926u);
 }
