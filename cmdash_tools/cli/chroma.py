@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .common import emit, force_option, json_option, log, progress, run_command
+from .common import emit, force_option, json_option, log, progress, run_command, writes_tables
 from .groups import calibrate, main, synth
 
 
@@ -44,6 +44,7 @@ def synth_uniform_cmd(out, frames, seed, coefficients_seed, force, as_json):
               help="Refuse a frame with more than this fraction of pixels clipped at 0 or 255; fewer are left out.")
 @force_option
 @json_option
+@writes_tables
 @run_command
 def calibrate_color_cmd(uniform_set, out, tables, holdout, truth, max_clipped, force, as_json):
     """Fit the chromatic-distortion polynomials by downhill simplex; write the radius and correction

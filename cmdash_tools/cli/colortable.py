@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..errors import DataError
-from .common import emit, force_option, json_option, log, progress, run_command
+from .common import emit, force_option, json_option, log, progress, run_command, writes_tables
 from .groups import main, tables, train
 
 
@@ -48,6 +48,7 @@ def _resolution(ctx, param, value):
               help="The --eval set's own camera correction (default: that of --tables).")
 @force_option
 @json_option
+@writes_tables
 @run_command
 def train_colortable_cmd(labelled_set, out, base, resolution, smooth, prior, support, confidence, holdout, min_area,
                          no_correction, eval_path, eval_tables, force, as_json):
@@ -178,6 +179,7 @@ def segment_cmd(tables_path, imageset, out, no_correction, min_area, no_merge, f
               help="Cells for a CMVision colors.txt (a .tm keeps its own).")
 @force_option
 @json_option
+@writes_tables
 @run_command
 def import_cmd(file, colors, out, base, resolution, force, as_json):
     """Import a Tekkotsu .tm (+ .col, exact) or a CMVision colors.txt (boxes) as the bundle's colortable."""

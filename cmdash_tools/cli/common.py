@@ -4,25 +4,99 @@ from __future__ import annotations
 
 import functools
 import json
+import signal
 import sys
+import threading
+from pathlib import Path
 
 import click
 
 from ..errors import DataError
 
+# The parameters that name a command's outputs: `out` (-o / OUT), `report`, `sheet`, and any `*_out`
+# (`--truth-out`). Every other click.Path parameter is an input.
+OUTPUT_PARAMS = ("out", "report", "sheet")
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every `finally` and atomic write cleans up."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def writes_tables(fn):
+    """Mark a command that writes a tables bundle: its `-o` may name its `--tables` (cli.md's in-place
+    update); put it just above @run_command."""
+    fn.writes_tables = True
+    return fn
+
 
 def run_command(fn):
-    """Turn DataError into one line on stderr and exit code 1 (no traceback)."""
+    """What every command's body runs inside: outputs checked against inputs before any work; a
+    DataError as one line on stderr and exit 1 (no traceback); SIGINT (Ctrl-C) exits 130 and SIGTERM
+    143, after the atomic writes in flight have removed their temporaries."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, _on_sigterm)
+            # Also where the shell started us with SIGINT ignored (a background job): Ctrl-C or kill -INT
+            # then still unwinds and cleans up.
+            signal.signal(signal.SIGINT, signal.default_int_handler)
         try:
+            check_outputs_against_inputs(kwargs, getattr(wrapper, "writes_tables", False))
             return fn(*args, **kwargs)
         except DataError as e:
             click.echo(f"error: {e}", err=True)
             sys.exit(1)
+        except KeyboardInterrupt:
+            click.echo("error: interrupted (SIGINT); no output written", err=True)
+            sys.exit(130)
+        except Terminated:
+            click.echo("error: terminated (SIGTERM); no output written", err=True)
+            sys.exit(143)
 
     return wrapper
+
+
+def _path_params(kwargs: dict) -> tuple[list[tuple[str, Path]], list[tuple[str, Path]]]:
+    """(outputs, inputs) among the current command's click.Path parameters, as (option, path)."""
+    ctx = click.get_current_context(silent=True)
+    outs, ins = [], []
+    if ctx is None:
+        return outs, ins
+    for p in ctx.command.params:
+        if not isinstance(p.type, click.Path) or kwargs.get(p.name) in (None, "", ()):
+            continue
+        value = kwargs[p.name]
+        values = value if isinstance(value, (tuple, list)) else (value,)
+        opt = max(p.opts, key=len) if isinstance(p, click.Option) else p.human_readable_name
+        is_out = p.name in OUTPUT_PARAMS or p.name.endswith("_out")
+        (outs if is_out else ins).extend(("--tables" if "--tables" in p.opts else opt, Path(v)) for v in values)
+    return outs, ins
+
+
+def check_outputs_against_inputs(kwargs: dict, tables_in_place: bool = False) -> None:
+    """Refuse an output that is, contains or lies inside one of the command's inputs, before any work
+    (an output replaced with --force would destroy the input). The one exception is cli.md's in-place
+    update of a bundle: `--tables T -o T` for a command that writes tables (@writes_tables)."""
+    outs, ins = _path_params(kwargs)
+    for _, out in outs:
+        o = out.resolve()
+        for opt, inp in ins:
+            if not inp.exists():
+                continue
+            i = inp.resolve()
+            if o == i:
+                if tables_in_place and opt == "--tables":
+                    continue
+                raise DataError(out, f"is the input {opt} {inp}: choose another output (it would replace its input)")
+            if o in i.parents:
+                raise DataError(out, f"contains the input {opt} {inp}: choose an output outside the inputs")
+            if i in o.parents:
+                raise DataError(out, f"lies inside the input {opt} {inp}: choose an output outside the inputs")
 
 
 def json_option(fn):
@@ -57,5 +131,42 @@ def log(msg: str) -> None:
 
 
 def progress(iterable, label: str, length: int | None = None):
-    """A progress bar on stderr for work that takes more than a moment."""
-    return click.progressbar(iterable, label=label, length=length, file=sys.stderr)
+    """A progress bar on stderr for work that takes more than a moment. Where stderr is not a terminal
+    (piped, logged) click would print the label alone; there each tenth of the work is a line instead."""
+    if sys.stderr.isatty():
+        return click.progressbar(iterable, label=label, length=length, file=sys.stderr)
+    return _LineProgress(iterable, label, length)
+
+
+class _LineProgress:
+    """click.progressbar's interface (a context manager, iterated, .update(n)) as plain lines on stderr."""
+
+    def __init__(self, iterable, label: str, length: int | None):
+        self.iterable, self.label = iterable, label
+        if length is None and iterable is not None:
+            try:
+                length = len(iterable)
+            except TypeError:
+                length = None
+        self.length, self.pos, self._shown = length, 0, -1
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if exc[0] is None and self.length and self._shown < 10:
+            click.echo(f"{self.label} {self.length}/{self.length}", err=True)
+        return False
+
+    def update(self, n: int = 1) -> None:
+        self.pos += n
+        if self.length:
+            tenth = min(10, self.pos * 10 // self.length)
+            if tenth > self._shown:
+                self._shown = tenth
+                click.echo(f"{self.label} {self.pos}/{self.length}", err=True)
+
+    def __iter__(self):
+        for item in self.iterable if self.iterable is not None else range(self.length or 0):
+            yield item
+            self.update(1)

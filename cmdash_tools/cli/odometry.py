@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .common import emit, force_option, json_option, log, run_command
+from .common import emit, force_option, json_option, log, run_command, writes_tables
 from .groups import fit, synth
 
 
@@ -38,6 +38,7 @@ def synth_warmup_cmd(out, seed, force, as_json):
               help="Period of the onboard pipeline (s; default 1/30).")
 @force_option
 @json_option
+@writes_tables
 @run_command
 def fit_odometry_cmd(warmup, out, tables, truth, strict, tick, force, as_json):
     """Measure max speeds and fit correction factors from WARMUP; write the odometry table and a report."""

@@ -26,6 +26,26 @@ def check_output(path: str | Path, force: bool) -> Path:
     return path
 
 
+def _umask() -> int:
+    """The process's umask, read without changing it where the system says it (Linux), since setting
+    it to read it back races with other threads creating files."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+def _public_mode(is_dir: bool) -> int:
+    """The mode an ordinary open()/mkdir() would give: 0666/0777 less the umask (0644/0755 under 022).
+    mkstemp and mkdtemp make private 0600/0700 temporaries, which a teammate could not read."""
+    return (0o777 if is_dir else 0o666) & ~_umask()
+
+
 def _cannot_write(path: Path, e: OSError) -> DataError:
     """An output that cannot be created (parent is a file, no permission, disk full) as a one-line error."""
     return DataError(path, f"cannot write the output ({e.strerror or e})")
@@ -78,6 +98,7 @@ def write_files(files: dict) -> None:
                 raise _cannot_write(path, e) from None
             temps.append((tmp, path))
             try:
+                os.fchmod(fd, _public_mode(False))
                 with os.fdopen(fd, "wb") as f:
                     f.write(data)
             except OSError as e:
@@ -165,6 +186,7 @@ def atomic_dir(path: str | Path, force: bool = False):
     created = _make_parent(path)
     try:
         tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+        os.chmod(tmp, _public_mode(True))
     except OSError as e:
         _remove_created(created)
         raise _cannot_write(path, e) from None
