@@ -135,6 +135,35 @@ CASES = [
      "field/set.json"),
     ("segment-other-size", ["segment", "--tables", "{d}/T", "{d}/uni_small", "-o", "{out}"], None,
      "uni_small/set.json"),
+    # Issue 20: each of these gave a traceback or was accepted silently; now one line naming file, key, value.
+    ("truth-lines-int", SEG, edit_set("field", lambda m, r: m["frames"][0].update(truth={"lines": 5})), "field/set.json"),
+    ("truth-robots-bool", SEG, edit_set("field", lambda m, r: m["frames"][0].update(truth={"robots": True})),
+     "field/set.json"),
+    ("truth-radius-str", SEG, edit_set("field", lambda m, r: m["frames"][0].update(
+        truth={"ball": {"image": [3, 4], "radius_px": "big"}})), "field/set.json"),
+    ("truth-endpoint-huge", SEG, edit_set("field", lambda m, r: m["frames"][0].update(
+        truth={"lines": [{"image": [[1, 2], [1e308, 3]]}]})), "field/set.json"),
+    ("truth-bbox-reversed", SEG, edit_set("field", lambda m, r: m["frames"][0].update(
+        truth={"robots": [{"bbox": [30, 2, 10, 40]}]})), "field/set.json"),
+    ("camera-fx-nan", SEG, edit_file("field/set.json", lambda b: b.replace(b'"fx": 191.9', b'"fx": NaN')), "field/set.json"),
+    ("camera-fx-zero", SEG, edit_set("field", lambda m, r: m["camera"].update(fx=0)), "field/set.json"),
+    ("camera-fx-negative", COR, edit_set("field", lambda m, r: m["camera"].update(fx=-5.0)), "field/set.json"),
+    ("camera-fx-overflow", SEG, edit_file("field/set.json", lambda b: b.replace(b'"fx": 191.9', b'"fx": 1e999')),
+     "field/set.json"),
+    ("camera-cx-huge", SEG, edit_set("field", lambda m, r: m["camera"].update(cx=1e300)), "field/set.json"),
+    ("camera-cx-outside", SEG, edit_set("field", lambda m, r: m["camera"].update(cx=500.0)), "field/set.json"),
+    ("camera-pose-zero", SEG, edit_set("field", lambda m, r: m["frames"][0].update(camera_pose=[[0] * 4] * 4)),
+     "field/set.json"),
+    ("col-min-area-huge", ["tables", "import", str(TM), "--colors", "{d}/bad.col", "-o", "{out}"],
+     lambda d: (d / "bad.col").write_text(COL.read_text().replace('"green" 8', '"green" 100000000000000000000')),
+     "bad.col"),
+    ("col-merge-nan", ["tables", "import", str(TM), "--colors", "{d}/bad.col", "-o", "{out}"],
+     lambda d: (d / "bad.col").write_text(COL.read_text().replace('"green" 8 0.75', '"green" 8 nan')), "bad.col"),
+    ("cmvision-box-reversed", ["tables", "import", "{d}/colors.txt", "-o", "{out}"],
+     lambda d: (d / "colors.txt").write_text("[Colors]\n(0,255,0) 0.5 1 green\n[Thresholds]\n(200:10,0:255,0:255)\n"),
+     "colors.txt"),
+    ("detect-empty", ["detect", "--tables", "{d}/T", "{d}/field", "-o", "{out}"],
+     edit_set("field", lambda m, r: m.update(frames=[])), "field/set.json"),
     # Outputs that cannot be written.
     ("out-under-file", ["segment", "--tables", "{d}/T", "{d}/field", "-o", "{d}/field/set.json/x"], None,
      "field/set.json/x"),
@@ -171,7 +200,19 @@ def test_bad_input(base, tmp_path, args, mutate, names):
     ["tables", "export", "{d}/T", "--to", "png", "-o", "{out}"],
     ["correct", "{d}/field", "-o", "{out}"],
     ["synth", "uniform", "{out}", "--frames", "0"],
-], ids=["segment-min-area", "train-min-area", "resolution", "export-to", "correct-no-tables", "synth-frames"])
+    ["train", "colortable", "{d}/field", "-o", "{out}", "--smooth", "nan"],
+    ["tables", "export", "{d}/T", "--to", "tm", "-o", "{out}", "--resolution", "0x64x64"],
+    ["tables", "export", "{d}/T", "--to", "tm", "-o", "{out}", "--resolution", "-16x64x64"],
+    ["bench", "--repeats", "0"],
+    ["bench", "--only", "bogus"],
+    ["synth", "field", "{out}", "--seed", "-1"],
+    ["synth", "warmup", "{out}", "--seed", "-1"],
+    ["synth", "uniform", "{out}", "--camera-seed", "-3"],
+    ["overhead", "overlay", "{d}", "--align", "a.json", "--estimates", "e.json", "-o", "{out}", "--sigma", "-2"],
+    ["overhead", "overlay", "{d}", "--align", "a.json", "--estimates", "e.json", "-o", "{out}", "--fov-deg", "nan"],
+], ids=["segment-min-area", "train-min-area", "resolution", "export-to", "correct-no-tables", "synth-frames",
+        "smooth-nan", "resolution-zero", "resolution-negative", "bench-repeats", "bench-only", "field-seed",
+        "warmup-seed", "camera-seed", "sigma", "fov-nan"])
 def test_wrong_usage_exits_2(base, tmp_path, args):
     out = tmp_path / "OUT"
     res = invoke([a.format(d=base, out=out) for a in args])

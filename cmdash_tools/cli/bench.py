@@ -14,9 +14,10 @@ def _fmt(rate: float, unit: str) -> str:
 
 
 @main.command("bench")
-@click.option("--only", multiple=True, help="Run only these suites (repeatable).")
-@click.option("--repeats", default=5, show_default=True, help="Repeats per case; medians are reported.")
-@click.option("--min-time", default=0.2, show_default=True, help="Seconds per repeat.")
+@click.option("--only", multiple=True, type=click.Choice(harness.SUITE_MODULES),
+              help=f"Run only these suites (repeatable): {', '.join(harness.SUITE_MODULES)}.")
+@click.option("--repeats", type=click.IntRange(1, 1000), default=5, show_default=True, help="Repeats per case; medians are reported.")
+@click.option("--min-time", type=click.FloatRange(0, 60, min_open=True), default=0.2, show_default=True, help="Seconds per repeat.")
 @json_option
 def bench_cmd(only, repeats, min_time, as_json):
     """Measure each stage of the onboard core beside the baseline a user would write.

@@ -4,16 +4,20 @@ from __future__ import annotations
 
 import click
 
-from .common import emit, force_option, json_option, log, progress, run_command, writes_tables
+from .common import SEED, camera_seed_option, emit, force_option, json_option, log, progress, run_command, writes_tables
 from .groups import calibrate, main, synth
+
+
+def _coeffs(values) -> str:
+    """Coefficients to 4 significant digits for the summary (--json and chroma.json keep all 17)."""
+    return "[" + ", ".join(f"{v:.4g}" for v in values) + "]"
 
 
 @synth.command("uniform")
 @click.argument("out", type=click.Path())
 @click.option("--frames", type=click.IntRange(min=1), default=30, show_default=True, help="Frames to render.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the frames (surfaces, exposure, noise).")
-@click.option("--coefficients-seed", type=int, default=None,
-              help="Seed of the camera's distortion (default: --seed). Same value = same camera.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the frames (surfaces, exposure, noise).")
+@camera_seed_option
 @force_option
 @json_option
 @run_command
@@ -22,7 +26,7 @@ def synth_uniform_cmd(out, frames, seed, coefficients_seed, force, as_json):
 
     Surfaces yellow_goal, skyblue_goal, white_wall in turn, each frame at its own exposure. The true
     coefficients go to OUT.distortion.json beside OUT (cmdash-distortion/1). A held-out set from the
-    same camera: the same --coefficients-seed, another --seed.
+    same camera: the same --camera-seed, another --seed.
     """
     from ..synth.uniform import write_uniform_set
 
@@ -56,8 +60,8 @@ def calibrate_color_cmd(uniform_set, out, tables, holdout, truth, max_clipped, f
     lines = [f"fitted {s['input']['frames']} frames in {s['seconds']:.2f} s; wrote {', '.join(s['tables'])} and "
              f"chroma.json to {s['bundle']}"]
     for ch, c in s["channels"].items():
-        lines.append(f"  {ch}: rms {c['rms_before']:.2f} -> {c['rms_after']:.2f} levels, radial {c['coefficients']['radial']}, "
-                     f"intensity {c['coefficients']['intensity']}")
+        lines.append(f"  {ch}: rms {c['rms_before']:.2f} -> {c['rms_after']:.2f} levels, radial {_coeffs(c['coefficients']['radial'])}, "
+                     f"intensity {_coeffs(c['coefficients']['intensity'])}")
     if "holdout" in s:
         lines.append(f"  held out ({s['holdout']['set']}):")
         for ch, h in s["holdout"]["channels"].items():

@@ -30,13 +30,13 @@ def _resolution(ctx, param, value):
               help="Bundle to build on; its chromatic correction (if any) is applied to the frames first.")
 @click.option("--resolution", default="32x64x64", show_default=True, callback=_resolution,
               help="Cells per channel NYxNUxNV (powers of two). 32x64x64 is 128 KiB.")
-@click.option("--smooth", default=3.0, show_default=True, help="Histogram smoothing sigma (8-bit levels).")
-@click.option("--prior", default=0.5, show_default=True,
+@click.option("--smooth", type=click.FloatRange(0, 64), default=3.0, show_default=True, help="Histogram smoothing sigma (8-bit levels).")
+@click.option("--prior", type=click.FloatRange(0, 1), default=0.5, show_default=True,
               help="Power of the labelled class frequencies in the posterior (1: as labelled, 0: uniform).")
-@click.option("--support", default=0.1, show_default=True,
+@click.option("--support", type=click.FloatRange(0, 1e9), default=0.1, show_default=True,
               help="A cell is classified when its smoothed mass is at least this fraction of an isolated sample's peak.")
-@click.option("--confidence", default=0.5, show_default=True, help="Minimum posterior of a cell's class, else none.")
-@click.option("--holdout", default=0.25, show_default=True,
+@click.option("--confidence", type=click.FloatRange(0, 1), default=0.5, show_default=True, help="Minimum posterior of a cell's class, else none.")
+@click.option("--holdout", type=click.FloatRange(0, 1, max_open=True), default=0.25, show_default=True,
               help="Fraction of frames held out (every k-th) for the figures; 0 trains on all and reports none.")
 @click.option("--min-area", type=click.IntRange(min=0), default=4, show_default=True,
               help="Per-class minimum region area (pixels) stored with the table.")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import signal
 import sys
 import threading
@@ -16,6 +17,33 @@ from ..errors import DataError
 # The parameters that name a command's outputs: `out` (-o / OUT), `report`, `sheet`, and any `*_out`
 # (`--truth-out`). Every other click.Path parameter is an input.
 OUTPUT_PARAMS = ("out", "report", "sheet")
+
+
+# Seeds as numpy takes them; a negative or huge --seed is a usage error, not a traceback.
+SEED = click.IntRange(0, 2**32 - 1)
+# The synthetic camera (distortion) every renderer uses unless told: `synth field`, `synth uniform` and
+# `synth run` share it, so that tables fitted on one default set fit the others (the bundled samples
+# were rendered by camera 7).
+CAMERA_SEED = 7
+
+
+def camera_seed_option(fn):
+    """--camera-seed (alias --coefficients-seed): which synthetic camera's distortion a set is rendered
+    with; the same value in two sets = the same camera. The callback receives `coefficients_seed`."""
+    return click.option("--camera-seed", "--coefficients-seed", "coefficients_seed", type=SEED, default=CAMERA_SEED,
+                        show_default=True,
+                        help="Synthetic camera (its chromatic distortion); the same in every synth command by default.")(fn)
+
+
+def _check_finite_options(kwargs: dict) -> None:
+    """Every float option is finite (click's FloatRange lets NaN through, as NaN fails no comparison)."""
+    ctx = click.get_current_context(silent=True)
+    for p in ctx.command.params if ctx is not None else ():
+        if isinstance(p.type, click.types.FloatParamType):
+            v = kwargs.get(p.name)
+            for x in v if isinstance(v, (tuple, list)) else (v,):
+                if isinstance(x, float) and not math.isfinite(x):
+                    raise click.BadParameter(f"{x!r} is not a finite number", ctx=ctx, param=p)
 
 
 class Terminated(BaseException):
@@ -45,6 +73,7 @@ def run_command(fn):
             # Also where the shell started us with SIGINT ignored (a background job): Ctrl-C or kill -INT
             # then still unwinds and cleans up.
             signal.signal(signal.SIGINT, signal.default_int_handler)
+        _check_finite_options(kwargs)
         try:
             check_outputs_against_inputs(kwargs, getattr(wrapper, "writes_tables", False))
             return fn(*args, **kwargs)

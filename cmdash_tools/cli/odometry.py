@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import click
 
-from .common import emit, force_option, json_option, log, run_command, writes_tables
+from .common import SEED, emit, force_option, json_option, log, run_command, writes_tables
 from .groups import fit, synth
 
 
 @synth.command("warmup")
 @click.argument("out", type=click.Path(dir_okay=False))
-@click.option("--seed", type=int, default=0, show_default=True, help="Draws the robot's hidden errors and the noise.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Draws the robot's hidden errors and the noise.")
 @force_option
 @json_option
 @run_command

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..errors import DataError
-from .common import emit, force_option, json_option, progress, run_command
+from .common import SEED, emit, force_option, json_option, progress, run_command
 from .groups import calibrate, overhead, synth
 
 
@@ -200,10 +200,10 @@ def _align_report(al, fld, raw, out_dir):
 @click.option("--intrinsics", "intrinsics_path", type=click.Path(),
               help="OVERHEAD.json (default: the copy inside ALIGN.json).")
 @click.option("-o", "--out", "out", required=True, type=click.Path(dir_okay=False), help="TRACKS.json to write.")
-@click.option("--fps", type=float, default=30.0, show_default=True, help="Frame rate when FRAMES has no frames.json.")
+@click.option("--fps", type=click.FloatRange(0, min_open=True), default=30.0, show_default=True, help="Frame rate when FRAMES has no frames.json.")
 @click.option("--teams", default="red,blue", show_default=True, help="Uniform colours, comma-separated.")
 @click.option("--marker-color", default="yellow", show_default=True, help="Colour of the heading markers.")
-@click.option("--robot-height", type=float, default=200.0, show_default=True,
+@click.option("--robot-height", type=click.FloatRange(0, 2000), default=200.0, show_default=True,
               help="Height of the uniform patch above the carpet (mm).")
 @click.option("--robot", "robot_id",
               help="Track id or team colour that --truth-out/--warmup-out follow (default: the longest track; "
@@ -322,10 +322,10 @@ def _warmup_with_tracks(wu, tracks, robot_id, frames_dir, warmup_path):
               help="OVERHEAD.json (default: the copy inside ALIGN.json).")
 @click.option("--estimates", "est_path", required=True, type=click.Path(), help="EST.json (cmdash-estimates/1).")
 @click.option("-o", "--out", "out", required=True, type=click.Path(file_okay=False), help="Folder of PNGs to write.")
-@click.option("--fps", type=float, default=30.0, show_default=True, help="Frame rate when FRAMES has no frames.json.")
-@click.option("--sigma", type=float, default=2.0, show_default=True, help="Ellipse size in standard deviations.")
-@click.option("--fov-deg", type=float, default=56.9, show_default=True, help="The robot camera's horizontal FOV.")
-@click.option("--fov-range", type=float, default=1500.0, show_default=True, help="Length of the FOV wedge (mm).")
+@click.option("--fps", type=click.FloatRange(0, min_open=True), default=30.0, show_default=True, help="Frame rate when FRAMES has no frames.json.")
+@click.option("--sigma", type=click.FloatRange(0, 100, min_open=True), default=2.0, show_default=True, help="Ellipse size in standard deviations.")
+@click.option("--fov-deg", type=click.FloatRange(0, 180, min_open=True, max_open=True), default=56.9, show_default=True, help="The robot camera's horizontal FOV.")
+@click.option("--fov-range", type=click.FloatRange(0, 1e5, min_open=True), default=1500.0, show_default=True, help="Length of the FOV wedge (mm).")
 @click.option("--draw-field", is_flag=True, help="Also draw the field model's lines.")
 @force_option
 @json_option
@@ -380,8 +380,8 @@ def overhead_overlay_cmd(frames_dir, align_path, intrinsics_path, est_path, out,
               help="The true lens's distortion model.")
 @click.option("--width", type=click.IntRange(160), default=640, show_default=True)
 @click.option("--height", type=click.IntRange(120), default=480, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--warmup-seed", type=int, default=None,
+@click.option("--seed", type=SEED, default=0, show_default=True)
+@click.option("--warmup-seed", type=SEED, default=None,
               help="Instead of a game, film the warm-up runs of the odometry simulator's robot of this seed "
                    "(with a perfect camera); writes warmup.json and warmup.truth.json.")
 @click.option("--warmup", "warmup_path", type=click.Path(dir_okay=False),

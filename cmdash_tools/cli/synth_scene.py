@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..io.atomic import check_output
-from .common import emit, force_option, json_option, log, run_command
+from .common import SEED, camera_seed_option, emit, force_option, json_option, log, run_command
 from .groups import synth
 
 
@@ -18,9 +18,8 @@ SHEET_FRAMES = 48
 @synth.command("field")
 @click.argument("out", type=click.Path(file_okay=False))
 @click.option("--frames", type=click.IntRange(1, 100000), default=200, show_default=True, help="Frames to render.")
-@click.option("--seed", type=int, default=1, show_default=True, help="Seed of everything random in the set.")
-@click.option("--coefficients-seed", type=int, default=None,
-              help="Seed of the camera's distortion (default: --seed); the same value as a uniform set's = same camera.")
+@click.option("--seed", type=SEED, default=1, show_default=True, help="Seed of everything random in the set but the camera.")
+@camera_seed_option
 @click.option("--roll-deg", type=click.FloatRange(0.0, 45.0), default=3.0, show_default=True,
               help="Largest camera roll (degrees); each frame draws its roll uniformly within +/- this.")
 @click.option("--no-distortion", is_flag=True, help="Render without chromatic distortion (no sidecar is written).")

@@ -28,4 +28,6 @@ def inspect_cmd(path, as_json):
                  f"{info['bytes']} B, crc {info['crc32']} (valid)"]
         if info.get("provenance"):
             lines.append(f"  provenance: {info['provenance']}")
+        if info.get("manifest_error"):
+            lines.append(f"  no provenance: {info['manifest_error']}")
     emit(info, as_json, lines)

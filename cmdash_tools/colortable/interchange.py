@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataError
+from ..io import schema as S
 from ..io.atomic import read_input, read_input_text
 
 TM_MAGIC = "TMAP"
@@ -50,6 +51,11 @@ class ThresholdMap:
     tm_type: str = "YUV'8"
     header: str = ""  # the file's three header lines, kept so export reproduces it byte for byte
     trailer: bytes = b""  # bytes after the cells (Tekkotsu's reader ignores them), kept for the same reason
+
+
+# A class's minimum region area (pixels: at most a 1000 x 1000 image) and merge density (0..1), the
+# ranges any .col or colors.txt value must fall in (the validation layer, io/schema.py).
+COL_VALUES = S.obj(optional={"min_area": S.number(1, 1_000_000, integer=True), "merge": S.number(0, 1)})
 
 
 def _power_of_two(n: int) -> bool:
@@ -165,6 +171,7 @@ def parse_col(text: str, source: str | Path) -> list[ColorClass]:
             raise DataError(source, f"line {lineno}: min_area and merge threshold must be numbers, got {rest!r}") from None
         if len(rest) > 2:
             raise DataError(source, f"line {lineno}: unexpected text after the merge threshold: {' '.join(rest[2:])!r}")
+        S.validate({"min_area": min_area, "merge": merge}, COL_VALUES, source, f"line {lineno}")
         if not 0 <= idx <= 255:
             raise DataError(source, f"line {lineno}: class index {idx} outside 0..255")
         if max(r, g, b) > 255:
@@ -270,6 +277,7 @@ def parse_cmvision(text: str, source: str | Path) -> CMVisionColors:
                 raise DataError(source, f"line {lineno}: colour name {m.group(6)!r} must be one word")
             if max(r, g, b) > 255:
                 raise DataError(source, f"line {lineno}: colour ({r},{g},{b}) outside 0..255")
+            S.validate({"merge": merge}, COL_VALUES, source, f"line {lineno}")
             out.colors.append(((r, g, b), merge, int(m.group(5)), name))
         else:
             m = _CM_BOX.match(s)
@@ -279,6 +287,8 @@ def parse_cmvision(text: str, source: str | Path) -> CMVisionColors:
             box = tuple(int(x) for x in m.groups())
             if max(box) > 255:
                 raise DataError(source, f"line {lineno}: threshold {box} outside 0..255")
+            if box[0] > box[1] or box[2] > box[3] or box[4] > box[5]:
+                raise DataError(source, f"line {lineno}: threshold {box} is reversed (each range is min:max)")
             out.boxes.append(box)
     if "colors" not in seen or "thresholds" not in seen:
         raise DataError(source, "needs both a [Colors] and a [Thresholds] section")

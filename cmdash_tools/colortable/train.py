@@ -61,6 +61,8 @@ def parse_resolution(text: str) -> tuple[int, int, int]:
         parts = ()
     if len(parts) != 3:
         raise ValueError(f"resolution {text!r}: expected NYxNUxNV, e.g. 32x64x64")
+    if any(n < 1 or n > 256 or n & (n - 1) for n in parts):
+        raise ValueError(f"resolution {text!r}: each channel must be a power of two in 1..256")
     return parts
 
 

@@ -55,9 +55,10 @@ class FrameSource:
             from ..io.tables import load_bundle
 
             bundle = load_bundle(self.tables)
-            self._seg, info, self.corrected = segmenter_for(self.tables, imageset.width, imageset.height)
+            self._seg, info, self.corrected = segmenter_for(self.tables, imageset.width, imageset.height,
+                                                            frames_source=imageset.json_path)
             self.classes = list(info.canonical)
-            if has_correction(bundle):
+            if has_correction(bundle) and self.corrected:
                 self._corr = load_correction(bundle)
         check_classes(self.classes, self.tables / "manifest.json" if self.tables else imageset.json_path)
 
@@ -133,6 +134,7 @@ def detect_set(set_path: str | Path, tables: str | Path | None = None, masks: bo
     `progress(iterable)` may return a context manager yielding the iterable (click's progress bar).
     """
     imageset = load_imageset(set_path)
+    imageset.require_frames()
     _check_posed(imageset)
     src = FrameSource(imageset, tables=tables, masks=masks)
     frames, seconds = [], 0.0

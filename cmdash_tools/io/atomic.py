@@ -165,6 +165,12 @@ def read_json(path: str | Path, expected_format: str | None = None) -> dict:
         obj = json.loads(read_input_text(path, "a JSON file"))
     except json.JSONDecodeError as e:
         raise DataError(path, f"not valid JSON ({e.msg} at line {e.lineno})") from None
+    from .schema import find_nonfinite
+
+    bad = find_nonfinite(obj)
+    if bad is not None:
+        # Python's json reads NaN, Infinity and 1e999 (as inf); none is JSON, and none is a usable value.
+        raise DataError(path, f"{bad}: not a finite number")
     if expected_format is not None:
         if not isinstance(obj, dict):
             raise DataError(path, f"expected a JSON object with format {expected_format!r}")

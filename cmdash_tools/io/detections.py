@@ -11,46 +11,26 @@ in mm. Extra keys are kept; "robot" entries are optional (no camera pose).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from ..errors import DataError
+from . import schema as S
 from .atomic import read_json, write_json
 
 FORMAT = "cmdash-detections/1"
 
 
-def _point(v, n: int = 2) -> bool:
-    return (isinstance(v, (list, tuple)) and len(v) == n
-            and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v))
-
-
 def check_items(d, source, where: str) -> None:
-    """Raise DataError(source, ...) when a truth or detections object breaks the schema."""
-    def bad(what):
-        raise DataError(source, f"{where}: {what}")
-
+    """Raise DataError(source, "<where>/<key>: ...") when a truth or detections object breaks the schema
+    (io/schema.py ITEMS: types, finite values in range), or a box whose corners are reversed."""
     if not isinstance(d, dict):
-        bad("must be an object")
-    for k, item in enumerate(d.get("lines") or []):
-        if not isinstance(item, dict) or not (isinstance(item.get("image"), list) and len(item["image"]) == 2
-                                              and all(_point(p) for p in item["image"])):
-            bad(f"lines[{k}] needs image [[u1, v1], [u2, v2]]")
-    for k, item in enumerate(d.get("corners") or []):
-        if not isinstance(item, dict) or item.get("type") not in ("L", "T", "X") or not _point(item.get("image")):
-            bad(f"corners[{k}] needs type L, T or X and image [u, v]")
-    c = d.get("center_circle")
-    if c is not None and not (isinstance(c, dict) and _point(c.get("image"))):
-        bad("center_circle needs image [u, v] (or null)")
+        raise DataError(source, f"{where}: must be an object")
+    S.validate(d, S.ITEMS, source, where)
     for k, item in enumerate(d.get("robots") or []):
-        if not isinstance(item, dict) or not _point(item.get("bbox"), 4):
-            bad(f"robots[{k}] needs bbox [u0, v0, u1, v1]")
-    b = d.get("ball")
-    if b is not None and not (isinstance(b, dict) and _point(b.get("image"))):
-        bad("ball needs image [u, v] (or null)")
-    for key in ("lines", "corners", "robots"):
-        if key in d and d[key] is not None and not isinstance(d[key], list):
-            bad(f"{key} must be a list")
+        u0, v0, u1, v1 = item["bbox"]
+        if u1 < u0 or v1 < v0:
+            raise DataError(source, f"{where}/robots/{k}/bbox: {item['bbox']!r} has u1 < u0 or v1 < v0 "
+                                    f"(inclusive pixel bounds [u0, v0, u1, v1])")
 
 
 def read_detections(path: str | Path) -> dict[str, dict]:
@@ -67,7 +47,7 @@ def read_detections(path: str | Path) -> dict[str, dict]:
         if fr["id"] in out:
             raise DataError(path, f"duplicate frame id {fr['id']!r}")
         det = fr.get("detections")
-        check_items(det, path, f"frame {fr['id']}")
+        check_items(det, path, f"frames/{k}/detections")
         out[fr["id"]] = det
     return out
 

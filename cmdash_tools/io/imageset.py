@@ -13,12 +13,26 @@ import cv2
 import numpy as np
 
 from ..errors import DataError
-from ..model.camera import Camera, camera_from_dict
+from ..model.camera import Camera, camera_from_dict, check_intrinsics, check_rigid
 from ..model.classes import CANONICAL_CLASSES
+from . import schema as S
+from .detections import check_items
 from .atomic import atomic_dir, read_json, write_json
 
 FORMAT = "cmdash-imageset/1"
 KINDS = ("field", "uniform")
+
+# set.json's types and ranges (the validation layer, io/schema.py); a kind's own frame keys (a run's
+# t and odometry) go in FRAME_KEYS.
+FRAME_KEYS = {"mask": S.nullable(S.NAME), "surface": S.nullable({"type": "string"}),
+              "camera_pose": S.nullable(S.MATRIX4), "robot_pose": S.nullable(S.POSE),
+              "truth": S.nullable(S.ITEMS)}
+
+
+def set_schema() -> dict:
+    return S.obj({"format": {"const": FORMAT}, "kind": {"enum": list(KINDS)}, "camera": S.CAMERA,
+                  "frames": S.array_of(S.obj({"id": S.NAME, "image": S.NAME}, FRAME_KEYS))},
+                 {"classes": S.array_of(S.NAME, 1)})
 
 
 @dataclass
@@ -188,15 +202,9 @@ def load_imageset(path: str | Path) -> ImageSet:
     meta = read_json(jp, FORMAT)
     if meta.get("kind") not in KINDS:
         raise DataError(jp, f"unknown kind {meta.get('kind')!r}, expected one of {', '.join(KINDS)}")
-    cam = meta.get("camera")
-    if not isinstance(cam, dict):
-        raise DataError(jp, "missing camera entry")
-    for k in ("width", "height", "fx", "fy", "cx", "cy"):
-        if not _is_number(cam.get(k)):
-            raise DataError(jp, f"camera entry lacks a number {k!r}")
-    for k in ("width", "height"):
-        if not isinstance(cam[k], int) or cam[k] < 1:
-            raise DataError(jp, f"camera {k} must be a positive integer (pixels), got {cam[k]!r}")
+    S.validate(meta, set_schema(), jp)
+    cam = meta["camera"]
+    check_intrinsics(cam, jp)
     classes = meta.get("classes", CANONICAL_CLASSES)
     if not (isinstance(classes, list) and classes and all(isinstance(c, str) for c in classes)):
         raise DataError(jp, "classes must be a non-empty list of names")
@@ -224,18 +232,11 @@ def load_imageset(path: str | Path) -> ImageSet:
         seen.add(fr["id"])
         pose = fr.get("camera_pose")
         if pose is not None:
-            try:
-                pose = np.asarray(pose, dtype=float)
-            except (TypeError, ValueError):
-                pose = np.full(1, np.nan)
-            if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
-                raise DataError(jp, f"frame {fr['id']}: camera_pose must be a finite 4x4 matrix")
+            pose = np.asarray(pose, dtype=float)
+            check_rigid(pose, jp, f"frames/{k}/camera_pose")
         rp = fr.get("robot_pose")
-        if rp is not None and (not isinstance(rp, list) or len(rp) != 3 or not all(_is_number(x) for x in rp)
-                               or not np.all(np.isfinite(rp))):
-            raise DataError(jp, f"frame {fr['id']}: robot_pose must be [x, y, theta], finite numbers")
-        if fr.get("truth") is not None and not isinstance(fr["truth"], dict):
-            raise DataError(jp, f"frame {fr['id']}: truth must be an object")
+        if fr.get("truth") is not None:
+            check_items(fr["truth"], jp, f"frames/{k}/truth")
         if fr.get("surface") is not None and not isinstance(fr["surface"], str):
             raise DataError(jp, f"frame {fr['id']}: surface must be a name (string)")
         frames.append(FrameRecord(id=fr["id"], image=fr["image"], mask=fr.get("mask"), surface=fr.get("surface"),

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import hashlib
-import json
 import shutil
 import struct
 import zlib
@@ -21,6 +20,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import DataError
+from . import schema as S
 from .atomic import atomic_dir, read_input, read_json, write_bytes, write_json
 
 MAGIC = b"CMDT"
@@ -186,6 +186,7 @@ def load_bundle(path: str | Path) -> Bundle:
     m = read_json(mp, BUNDLE_FORMAT)
     if not isinstance(m.get("tables"), dict):
         raise DataError(mp, "manifest has no tables object")
+    S.validate(m, manifest_schema(), mp)
     for name, entry in m["tables"].items():
         if not isinstance(entry, dict):
             raise DataError(mp, f"table {name!r}: entry must be an object with file and kind")
@@ -202,6 +203,15 @@ def load_bundle(path: str | Path) -> Bundle:
         if not _inside_bundle(f):
             raise DataError(mp, f"file {name!r}: must be a relative file name inside the bundle, got {f!r}")
     return Bundle(root, m)
+
+
+def manifest_schema() -> dict:
+    """manifest.json's types (the validation layer, io/schema.py): each table entry's file and kind; the
+    colour table's metadata is checked where it is used (colortable/onboard.py)."""
+    entry = S.obj({"file": S.NAME, "kind": {"enum": list(KINDS)}},
+                  {"shape": S.array_of(S.number(1, 1 << 32, integer=True), 1)})
+    return S.obj({"format": {"const": BUNDLE_FORMAT}, "tables": {"type": "object", "additionalProperties": entry}},
+                 {"files": {"type": "object", "additionalProperties": S.NAME}})
 
 
 def _inside_bundle(name) -> bool:
@@ -291,12 +301,13 @@ def inspect_path(path: str | Path) -> dict:
            "bytes": h.payload_length + HEADER.size, "crc32": f"{h.crc32:08x}"}
     man = p.parent / MANIFEST
     if man.is_file():
+        # The table was checked on its own; a broken manifest beside it only costs the provenance.
         try:
-            m = json.loads(man.read_text())
-            for name, entry in m.get("tables", {}).items():
-                if entry.get("file") == p.name:
+            m = load_bundle(p.parent).manifest
+            for name, entry in m["tables"].items():
+                if entry["file"] == p.name:
                     out["name"] = name
                     out["provenance"] = entry.get("provenance", {})
-        except json.JSONDecodeError:
-            pass
+        except DataError as e:
+            out["manifest_error"] = str(e)
     return out

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataError
+from . import schema as S
 from .atomic import check_output, read_json, write_json
 
 FORMAT = "cmdash-warmup/1"
@@ -139,11 +140,21 @@ def _truth(path, where: str, raw) -> np.ndarray:
     return a
 
 
+# Types and ranges (the validation layer, io/schema.py): commands in mm/s and rad/s, targets in mm and
+# rad, durations in s, truth samples [t, x, y, theta]. The relations between them are checked below.
+WARMUP_SCHEMA = S.obj({"runs": S.array_of(S.obj(
+    {"kind": {"enum": list(KINDS)}},
+    {"command": S.point(3, 1e5), "target": S.nullable(S.point(3, S.MM)), "duration": S.number(0, 1e5, exclusive_min=True),
+     "truth": S.points(4, S.MM), "direction": {"type": "string"}}), 1)},
+    {"walk": {"type": "string"}})
+
+
 def parse_warmup(obj: dict, path: str | Path | None = None) -> Warmup:
     """Validate a parsed `cmdash-warmup/1` document; DataError names `path` and the run index."""
     if not isinstance(obj, dict) or obj.get("format") != FORMAT:
         fmt = obj.get("format") if isinstance(obj, dict) else None
         raise DataError(path, f"unknown format {fmt!r}, expected {FORMAT!r}")
+    S.validate(obj, WARMUP_SCHEMA, path)
     walk = obj.get("walk", "")
     if not isinstance(walk, str):
         raise DataError(path, "walk must be a string (the walk parameter set's name)")

@@ -127,6 +127,24 @@ def load_camera(path: str | Path | None = None, T_robot_camera=None) -> Camera:
         raise DataError(path, f"not a camera file: {e}") from None
 
 
+def check_intrinsics(d: dict, source: str | Path | None) -> None:
+    """The principal point lies inside the image (pixel centres span [0, W-1] x [0, H-1]; a half pixel
+    beyond is allowed). After the schema (io/schema.py CAMERA) has fixed the types and signs."""
+    for c, size in (("cx", "width"), ("cy", "height")):
+        if not -0.5 <= d[c] <= d[size] - 0.5:
+            raise DataError(source, f"camera/{c}: {d[c]!r} lies outside the {d[size]}-pixel image")
+
+
+def check_rigid(T: np.ndarray, source: str | Path | None, key: str) -> None:
+    """A 4x4 pose T_a_b must be a rigid transform: orthonormal rotation with determinant +1 (to 1e-3,
+    the rounding of a hand-written or 6-digit matrix) and a last row of [0, 0, 0, 1]."""
+    R = T[:3, :3]
+    if (not np.allclose(T[3], [0, 0, 0, 1], atol=1e-9) or not np.allclose(R @ R.T, np.eye(3), atol=1e-3)
+            or np.linalg.det(R) < 0):
+        raise DataError(source, f"{key}: not a rigid transform (rotation part not orthonormal, or last row "
+                                f"not [0, 0, 0, 1])")
+
+
 def camera_from_dict(d: dict, T_robot_camera=None, source: str | Path | None = None) -> Camera:
     """A Camera from an image set's `camera` entry."""
     try:

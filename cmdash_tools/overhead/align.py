@@ -32,6 +32,7 @@ import cv2
 import numpy as np
 
 from ..errors import DataError
+from ..io import schema as S
 from ..io.atomic import read_json
 from ..model.field import Field, load_field
 from .intrinsics import Intrinsics, intrinsics_from_dict
@@ -187,11 +188,15 @@ def field_view(H: np.ndarray, K_from: np.ndarray, size: tuple[int, int], fld: Fi
 
 # ----------------------------------------------------------------------------- from clicked points
 
+# Image points in pixels, field points in mm (the validation layer, io/schema.py).
+POINTS_SCHEMA = S.obj({"image_points": S.points(2, S.PIXELS), "field_points": S.points(2, S.MM)},
+                      {"view": {"type": "string"}})
+
+
 def read_points(path: str | Path) -> tuple[np.ndarray, np.ndarray, str]:
     """POINTS.json: image points (N, 2) px, field points (N, 2) mm, and which view the pixels are in."""
     d = read_json(path)
-    if not isinstance(d, dict):
-        raise DataError(path, "expected a JSON object with image_points and field_points")
+    S.validate(d, POINTS_SCHEMA, path)
     try:
         img = np.asarray(d["image_points"], float)
         fld = np.asarray(d["field_points"], float)

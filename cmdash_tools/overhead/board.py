@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 from ..errors import DataError
+from ..io import schema as S
 from ..io.atomic import read_json
 
 BOARD_TYPES = ("chessboard", "charuco")
@@ -90,8 +91,17 @@ def board_from_dict(d, path: str | Path | None = None) -> Board:
         raise DataError(path, f"bad board file: {msg}") from None
 
 
+# Types and ranges of a board file (the validation layer, io/schema.py): counts of squares or inner
+# corners, lengths in mm.
+BOARD_SCHEMA = S.obj({"type": {"enum": ["chessboard", "charuco"]}, "square_mm": S.number(0, 1e4, exclusive_min=True)},
+                     {"inner_corners": S.point(2, 1000), "squares": S.point(2, 1000),
+                      "marker_mm": S.number(0, 1e4, exclusive_min=True), "dictionary": S.NAME})
+
+
 def load_board(path: str | Path) -> Board:
-    return board_from_dict(read_json(path), path)
+    d = read_json(path)
+    S.validate(d, BOARD_SCHEMA, path)
+    return board_from_dict(d, path)
 
 
 @dataclass
@@ -112,6 +122,11 @@ def detect(board: Board, gray: np.ndarray, camera: tuple[np.ndarray, np.ndarray]
     `camera` (K, standard-model distortion) lets the ChArUco detector place its corner guesses
     through the lens instead of through a plain homography, which matters on wide-angle lenses.
     """
+    # A board's squares need a few pixels each to be seen at all, and OpenCV's detectors assert (rather
+    # than fail) on images smaller than their filter windows: such an image shows no board.
+    squares = board.inner_corners if board.type == "chessboard" else board.squares
+    if min(gray.shape[:2]) < max(16, 2 * (min(squares) + 1)):
+        return None
     if board.type == "chessboard":
         return _detect_chessboard(board, gray)
     return _detect_charuco(board, gray, camera)

@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 
 from ..errors import DataError
+from ..io import schema as S
 from ..io.atomic import read_json
 from ..io.imageset import imread_quiet
 
@@ -77,6 +78,11 @@ class Frame:
         return self.image.name
 
 
+# frames.json: each image's file and time in seconds (the validation layer, io/schema.py).
+FRAMES_SCHEMA = S.obj({"frames": S.array_of(S.obj({"image": S.NAME, "t": S.number(-1e9, 1e9)},
+                                                  {"run": S.nullable(S.number(0, 1e9, integer=True))}), 1)})
+
+
 def load_frames(folder: str | Path, fps: float = 30.0) -> list[Frame]:
     """The frames of a sequence folder, from frames.json when there is one (times in seconds)."""
     folder = Path(folder)
@@ -86,6 +92,7 @@ def load_frames(folder: str | Path, fps: float = 30.0) -> list[Frame]:
             raise DataError(folder, "no frames.json and no positive --fps to time the images")
         return [Frame(p, i / fps) for i, p in enumerate(list_images(folder))]
     d = read_json(fj, FRAMES_FORMAT)
+    S.validate(d, FRAMES_SCHEMA, fj)
     entries = d.get("frames")
     if not isinstance(entries, list) or not entries:
         raise DataError(fj, "'frames' must be a non-empty list")
