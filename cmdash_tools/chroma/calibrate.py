@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import DataError
 from ..io.atomic import check_output
+from .sidecar import synthetic_camera
 from ..io.imageset import ImageSet, load_imageset
 from ..io.tables import BundleWriter, dataset_hash, encode_table, load_bundle
 from . import fit as chroma_fit
@@ -232,6 +233,9 @@ def calibrate_color(uniform_set, out, tables=None, holdout=None, truth=None, for
 
     prov = {"input": str(data.set.root), "input_hash": doc["input"]["hash"],
             "residual_rms": {ch: residuals[ch]["rms_after"] for ch in CHANNELS}}
+    if synthetic_camera(data.set.meta) is not None:
+        # So that a set of another synthetic camera corrected with these tables is warned about.
+        prov["synthetic_camera"] = synthetic_camera(data.set.meta)
     writer = BundleWriter(base)
     for name, arr in arrays.items():
         writer.add_table(name, kinds[name], arr, provenance=prov)

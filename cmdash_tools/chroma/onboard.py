@@ -113,6 +113,12 @@ def correct_set(tables: str | Path, set_path: str | Path, out: str | Path, force
     corr = load_correction(bundle)
     s = load_imageset(set_path)
     s.require_frames()
+    if isinstance(s.meta.get("corrected"), dict):
+        raise DataError(s.json_path, f"was already corrected by `cmdash correct` (with {s.meta['corrected'].get('tables')}); "
+                                     f"correct its source {s.meta['corrected'].get('source')} instead")
+    from ..colortable.onboard import warn_other_camera
+
+    warn_other_camera(bundle, s.meta, s.root)
     if (s.width, s.height) != (corr.width, corr.height):
         raise DataError(s.json_path, f"frames are {s.width}x{s.height}, the correction tables in {tables} are for "
                                      f"{corr.width}x{corr.height}")

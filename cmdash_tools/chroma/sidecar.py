@@ -62,6 +62,17 @@ def write_distortion(path: str | Path, coeffs: np.ndarray, force: bool = False, 
     return path
 
 
+def synthetic_camera(meta: dict) -> int | None:
+    """The synthetic camera (distortion seed) a rendered set's header names, or None (a real set, or
+    rendered without distortion): `generator.distortion_camera` (synth field) or `synth.distortion_camera`
+    (synth uniform)."""
+    for key in ("generator", "synth"):
+        part = meta.get(key)
+        if isinstance(part, dict) and isinstance(part.get("distortion_camera"), int):
+            return part["distortion_camera"]
+    return None
+
+
 def read_distortion(path: str | Path) -> np.ndarray:
     """The (3, 6) true coefficients (rows Y, U, V; [a0, a1, a2, b0, b1, b2]) from a sidecar."""
     d = read_json(path, FORMAT)

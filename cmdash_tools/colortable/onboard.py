@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from pathlib import Path
+
 import numpy as np
 
 from ..errors import DataError
@@ -123,6 +125,37 @@ def load_colortable(bundle: Bundle) -> ColorTableInfo:
                           colors_rgb=[tuple(int(x) for x in c) for c in rgb], entry=dict(entry))
 
 
+def _correct_again(bundle: Bundle, frames_source) -> bool:
+    """False for a set that `cmdash correct` wrote (its set.json says `corrected`): correcting it again
+    would move its colours a second time, so it is used as it is, and said so. For another set, warn
+    when the tables were fitted on another synthetic camera than the one that rendered the set."""
+    if frames_source is None or Path(frames_source).name != "set.json":
+        return True
+    from ..cli.common import log
+    from ..io.atomic import read_json
+
+    meta = read_json(frames_source)
+    if isinstance(meta.get("corrected"), dict):
+        log(f"note: {Path(frames_source).parent} was already corrected by `cmdash correct` "
+            f"(with {meta['corrected'].get('tables')}); its frames are used as they are, not corrected again")
+        return False
+    warn_other_camera(bundle, meta, Path(frames_source).parent)
+    return True
+
+
+def warn_other_camera(bundle: Bundle, meta: dict, where) -> None:
+    """A warning on stderr when the bundle's correction was fitted on another synthetic camera than the
+    one that rendered the set whose header is `meta` (both known only for synthetic data)."""
+    from ..chroma.sidecar import synthetic_camera
+    from ..cli.common import log
+
+    fitted = bundle.info("radius").get("provenance", {}).get("synthetic_camera") if bundle.has("radius") else None
+    rendered = synthetic_camera(meta)
+    if fitted is not None and rendered is not None and fitted != rendered:
+        log(f"warning: the correction tables in {bundle.root} were fitted on synthetic camera {fitted}, but "
+            f"{where} was rendered by camera {rendered} (--camera-seed): the correction will not fit its distortion")
+
+
 def correction_bytes(bundle: Bundle, size: tuple[int, int] | None = None,
                      frames_source=None) -> tuple[bytes, bytes, bytes, bytes] | None:
     """The four correction tables' file bytes when the bundle holds them all, else None.
@@ -131,7 +164,7 @@ def correction_bytes(bundle: Bundle, size: tuple[int, int] | None = None,
     its file, and must be for W x H frames (else a DataError naming `frames_source`, the set).
     """
     have = [bundle.has(n) for n in CORRECTION_TABLES]
-    if not any(have):
+    if not any(have) or not _correct_again(bundle, frames_source):
         return None
     if not all(have):
         missing = [n for n, h in zip(CORRECTION_TABLES, have) if not h]

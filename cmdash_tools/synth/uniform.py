@@ -89,7 +89,8 @@ def write_uniform_set(out: str | Path, frames: int, seed: int, coefficients_seed
     coeffs = camera_coefficients(kseed, cam.width, cam.height)
     counts: dict[str, int] = {}
     with ImageSetWriter(out, kind="uniform", camera=cam.intrinsics_dict(), force=force,
-                        extra_meta={"synth": {"renderer": "cmdash synth uniform", "seed": seed}}) as w:
+                        extra_meta={"synth": {"renderer": "cmdash synth uniform", "seed": seed,
+                                              "distortion_camera": int(kseed)}}) as w:
         for i, (surface, _true, img) in enumerate(render_uniform_frames(frames, seed, coeffs, cam.width, cam.height,
                                                                         params)):
             w.add(f"{i + 1:06d}", img, surface=surface)
