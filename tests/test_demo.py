@@ -10,6 +10,12 @@ def test_demo_end_to_end(tmp_path, cli):
     s = json.loads(r.stdout)
     assert set(s["steps"]) == {"tables", "color calibration", "correction", "colour table", "vision", "odometry",
                                "overhead"}
+    # Every figure beside its target; the summary names each one that misses it.
+    figures = [f for step in s["steps"].values() for f in step.get("figures", [])]
+    assert {"colour table", "vision", "odometry"} <= {n for n, st in s["steps"].items() if st.get("figures")}
+    assert all(isinstance(f["met"], bool) for f in figures if f["target"] is not None)
+    assert s["not_met"] == [f["figure"] for f in figures if f["met"] is False]
+    assert any(f["figure"].startswith("recall of ") for f in s["steps"]["colour table"]["figures"])
     page = (out / "index.html").read_text()
     for img in ("color_radial_U.png", "segmentation.png", "odometry_square.png", "overhead_overlay_report.png"):
         assert img in page and (out / img).is_file()

@@ -58,9 +58,31 @@ def demo_cmd(out, force, as_json):
     page = rep.write(out)
     summary["report"] = str(page)
     lines = [f"demo finished in {summary['seconds']:.1f} s; report: {page}"]
+    missed = []
     for name, s in summary["steps"].items():
         lines.append(f"  {name:22s} {s.get('headline', '')}")
+        for f in s.get("figures", []):
+            lines.append("      " + _figure_line(f))
+            if f["met"] is False:
+                missed.append(f["figure"])
+    summary["not_met"] = missed
+    lines.append(f"  targets: {'all met' if not missed else f'{len(missed)} NOT MET: ' + ', '.join(missed)}")
     emit(summary, as_json, lines)
+
+
+def _figure(name: str, value, target: float | None = None, kind: str = "min", met: bool | None = None) -> dict:
+    """One figure of the demo beside its target (`kind` min: value >= target; max: value <= target)."""
+    if met is None and target is not None and value is not None:
+        met = bool(value >= target) if kind == "min" else bool(value <= target)
+    return {"figure": name, "value": value, "target": target, "kind": kind, "met": met}
+
+
+def _figure_line(f: dict) -> str:
+    v = "n/a" if f["value"] is None else f"{f['value']:.4g}"
+    if f["target"] is None:
+        return f"{f['figure']}: {v}"
+    op = ">=" if f["kind"] == "min" else "<="
+    return f"{f['figure']}: {v} (target {op} {f['target']:g}: {'met' if f['met'] else 'NOT MET'})"
 
 
 def step_tables(out: Path, rep: Report) -> dict:
@@ -103,7 +125,9 @@ def step_color(out: Path, rep: Report) -> dict:
                   f"Channel {c}: mean deviation against radius, before and after")
     _link(rep, "tables/reports/color/index.html", "the full colour-calibration report")
     return {"headline": "fit / true-model energy removed on held-out frames: "
-                        + ", ".join(f"{c} {v:.2f}" for c, v in fr.items()), "fraction_of_oracle": fr}
+                        + ", ".join(f"{c} {v:.2f}" for c, v in fr.items()), "fraction_of_oracle": fr,
+            "figures": [_figure(f"share of the true model's removed energy, {c}", ch["fraction_of_oracle"], 0.90,
+                                met=ch.get("target_met")) for c, ch in s["holdout"]["channels"].items()]}
 
 
 def step_correct(out: Path, rep: Report) -> dict:
@@ -134,14 +158,26 @@ def step_colortable(out: Path, rep: Report) -> dict:
                ["trained table, uncorrected frames", f["table_uncorrected"]["accuracy"]],
                ["best CMVision boxes, uncorrected frames", f["boxes_uncorrected"]["accuracy"]]],
               f"{s['train_frames']} training frames, {s['heldout_frames']} held out")
+    per_class = {c: v for c, v in f["table"]["per_class"].items() if v["support"] > 0}
+    figures = [_figure("held-out labelled pixels classified right", f["table"]["accuracy"], 0.97)]
+    figures += [_figure(f"recall of {c} ({v['support']} held-out pixels)", v["recall"], 0.90)
+                for c, v in per_class.items()]
+    rep.table(["class", "held-out pixels", "precision", "recall", "target", ""],
+              [[c, v["support"], v["precision"], v["recall"], ">= 0.90", "met" if v["recall"] >= 0.90 else "NOT MET"]
+               for c, v in per_class.items()],
+              "Per class, the trained table on corrected frames: every class the held-out frames contain")
     seg = _cmd(["segment", "--tables", out / "tables", SAMPLES / "field", "-o", out / "segmented"])
     rep.image(side_by_side(out / "tables", SAMPLES / "field", max_frames=4), "segmentation.png",
               "Frames beside the core's segmentation (corrected, then classified)")
+    for fr in json.loads((out / "segmented" / "regions.json").read_text())["frames"][:2]:
+        rep.image(_png(out / "segmented" / fr["preview"]), f"segment_preview_{fr['id']}.png",
+                  f"`cmdash segment`'s colour preview of mask {fr['id']} (segmented/{fr['preview']}), with its key")
     _link(rep, "tables/reports/colortable/index.html", "the full colour-table report (confusion matrices)")
     return {"headline": f"held-out pixel accuracy {f['table']['accuracy']:.3f} (boxes {f['boxes']['accuracy']:.3f}); "
                         f"{seg['regions']} regions in {seg['frames']} frames",
             "accuracy": f["table"]["accuracy"], "accuracy_boxes": f["boxes"]["accuracy"],
-            "accuracy_uncorrected": f["table_uncorrected"]["accuracy"]}
+            "accuracy_uncorrected": f["table_uncorrected"]["accuracy"],
+            "recall": {c: v["recall"] for c, v in per_class.items()}, "figures": figures}
 
 
 def step_vision(out: Path, rep: Report) -> dict:
@@ -157,9 +193,10 @@ def step_vision(out: Path, rep: Report) -> dict:
         rep.image(_png(p), f"vision_{p.name}", "Detections against truth")
     _link(rep, "vision/index.html", "the full vision report, with the baselines")
     lines, robots = s["lines"], s["robots"]["within"]
-    return {"headline": f"lines P {lines['precision']:.2f} R {lines['recall']:.2f}; robots within 1.2 m "
+    return {"headline": f"lines P {lines['precision']:.3f} R {lines['recall']:.3f}; robots within 1.2 m "
                         f"P {robots['precision']:.2f} R {robots['recall']:.2f}; ball {s['ball']['target']['found_rate']:.2f}",
-            "targets": {k: t["value"] for k, t in s.get("targets", {}).items()}}
+            "targets": {k: t["value"] for k, t in s.get("targets", {}).items()},
+            "figures": [_figure(k, t["value"], t["target"], t["kind"], t["met"]) for k, t in s.get("targets", {}).items()]}
 
 
 def step_odometry(out: Path, rep: Report) -> dict:
@@ -180,7 +217,8 @@ def step_odometry(out: Path, rep: Report) -> dict:
               "The square test without and with the fitted parameters")
     _link(rep, "tables/reports/odometry/index.html", "the full odometry report")
     return {"headline": "square-test end error shrinks " + ", ".join(f"{k} x{sq[k]['ratio']:.0f}" for k in sq),
-            "square_ratio": {k: sq[k]["ratio"] for k in sq}}
+            "square_ratio": {k: sq[k]["ratio"] for k in sq},
+            "figures": [_figure(f"square test ({k}) end error, without / with the fit", sq[k]["ratio"], 5.0) for k in sq]}
 
 
 def step_overhead(out: Path, rep: Report) -> dict:
@@ -196,7 +234,8 @@ def step_overhead(out: Path, rep: Report) -> dict:
                                  ["tracked robot position error", r["robot_error_mm"]],
                                  ["tracked ball position error", r["ball_error_mm"]]])
     return {"headline": f"auto alignment {r['align_median_mm']:.1f} mm median; overlay drawn",
-            "align_median_mm": r["align_median_mm"]}
+            "align_median_mm": r["align_median_mm"],
+            "figures": [_figure("alignment, median field-point error (mm)", r["align_median_mm"])]}
 
 
 def _png(path: Path):

@@ -141,8 +141,11 @@ def export_tm(info: ColorTableInfo, out: Path, resolution=None) -> tuple[dict[Pa
         warnings.append(f"resampled {info.resolution} -> {tuple(resolution)}: {100 * changed:.2f}% of the YUV "
                         "values change class")
     elif tuple(cells.shape) != TM_RESOLUTION:
-        warnings.append(f"table is {cells.shape[0]}x{cells.shape[1]}x{cells.shape[2]}; Tekkotsu's ERS-7 build "
-                        f"loads 16x64x64 maps only (use --resolution 16x64x64 to resample)")
+        # A map the robot would refuse is not an export: say how to get one it loads (or, with
+        # --resolution equal to the table's own, write it as it is on purpose).
+        n = "x".join(str(d) for d in cells.shape)
+        raise DataError(out, f"the table is {n} but Tekkotsu's ERS-7 build loads 16x64x64 maps only: give "
+                             f"--resolution 16x64x64 to resample it (or --resolution {n} to write it as it is)")
     src = info.entry.get("source", {}) if isinstance(info.entry.get("source"), dict) else {}
     tm_type = src.get("tm_type", "YUV'8") if src.get("format") == "tekkotsu-tm" else "YUV'8"
     trailer = b""

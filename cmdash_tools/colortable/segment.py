@@ -36,6 +36,19 @@ def segmenter_for(bundle_path, width: int, height: int, use_correction: bool = T
     return seg, info, corr is not None
 
 
+def mask_preview(class_map, canonical: list[str], scale: int = 2):
+    """A mask to look at: each class in its display colour (x`scale`), its key below. The mask itself
+    holds class indices (0, 1, 2, ...), which an image viewer shows as black."""
+    import numpy as np
+
+    from ..evaluate.report import class_legend, class_map_to_rgb
+
+    rgb = class_map_to_rgb(class_map, canonical)
+    big = np.repeat(np.repeat(rgb, scale, 0), scale, 1)
+    present = sorted(set(np.unique(np.asarray(class_map)).tolist()) & set(range(len(canonical))))
+    return np.concatenate([big, class_legend([canonical[c] for c in present], big.shape[1])], axis=0)
+
+
 def segment_set(bundle_path, set_path, out, force: bool = False, use_correction: bool = True,
                 min_area: int | None = None, use_merge: bool = True, progress=None) -> dict:
     """Segment every frame of a set; write masks and regions.json into `out`; return a summary.
@@ -55,10 +68,11 @@ def segment_set(bundle_path, set_path, out, force: bool = False, use_correction:
             frame = imageset.read_image(i)
             seg.process(frame)
             write_png(Path(tmp) / "masks" / f"{fr.id}.png", seg.class_map())
+            write_png(Path(tmp) / "previews" / f"{fr.id}.png", mask_preview(seg.class_map(), info.canonical))
             regs = regions_of(seg, info.classes)
             total_regions += len(regs)
             overflow_frames += int(seg.overflow)
-            frames_out.append({"id": fr.id, "mask": f"masks/{fr.id}.png", "regions": regs,
+            frames_out.append({"id": fr.id, "mask": f"masks/{fr.id}.png", "preview": f"previews/{fr.id}.png", "regions": regs,
                                "overflow": bool(seg.overflow), "runs": int(seg.num_runs),
                                "runs_dropped": int(seg.runs_dropped), "regions_dropped": int(seg.regions_dropped)})
         write_json(Path(tmp) / "regions.json", {
@@ -85,4 +99,5 @@ def side_by_side(bundle_path, set_path, ids: list[str] | None = None, max_frames
         frame = imageset.read_image(i)
         seg.process(frame)
         tiles += [yuv_to_rgb(frame), class_map_to_rgb(seg.class_map(), info.canonical)]
-    return contact_sheet(tiles, cols=4, scale=scale)
+    return contact_sheet(tiles, cols=4, scale=scale, labels=["frame", "segmentation", "frame", "segmentation"],
+                         legend=list(info.canonical))

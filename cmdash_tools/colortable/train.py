@@ -471,7 +471,8 @@ def write_report(res: TrainResult, imageset: ImageSet, opts: TrainOptions, out_d
             tiles += [yuv_to_rgb(frame), class_map_to_rgb(mask, classes), class_map_to_rgb(seg_t.class_map(), classes),
                       class_map_to_rgb(seg_b.class_map(), classes)]
         if tiles:
-            rep.image(contact_sheet(tiles, cols=4, scale=2), "heldout_frames.png",
+            rep.image(contact_sheet(tiles, cols=4, scale=2, labels=["frame", "labels", "trained table", "CMVision boxes"],
+                                    legend=list(classes)), "heldout_frames.png",
                       "Held-out frames: image, labels, trained table, CMVision boxes")
     else:
         rep.text("No frames were held out (--holdout 0): no figures.")

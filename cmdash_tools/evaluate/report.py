@@ -50,19 +50,62 @@ def class_map_to_rgb(mask: np.ndarray, classes: list[str]) -> np.ndarray:
     return lut[np.asarray(mask, np.uint8)]
 
 
-def contact_sheet(images: list[np.ndarray], cols: int = 4, scale: int = 1, pad: int = 2) -> np.ndarray:
-    """Tile RGB images (same size) into one sheet."""
+def contact_sheet(images: list[np.ndarray], cols: int = 4, scale: int = 1, pad: int = 2,
+                  labels: list[str] | None = None, legend: list[str] | None = None) -> np.ndarray:
+    """Tile RGB images (same size) into one sheet. `labels`: a heading above each column (what the
+    column shows); `legend`: class names whose colours (class_map_to_rgb's) are keyed below the tiles."""
     if not images:
         raise ValueError("no images")
     h, w = images[0].shape[:2]
     rows = (len(images) + cols - 1) // cols
-    sheet = np.full((rows * (h * scale + pad) + pad, cols * (w * scale + pad) + pad, 3), 40, np.uint8)
+    top = LABEL_PX if labels else 0
+    sheet = np.full((top + rows * (h * scale + pad) + pad, cols * (w * scale + pad) + pad, 3), 40, np.uint8)
     for k, im in enumerate(images):
         r, c = divmod(k, cols)
         big = np.repeat(np.repeat(im, scale, 0), scale, 1)
-        y0, x0 = pad + r * (h * scale + pad), pad + c * (w * scale + pad)
+        y0, x0 = top + pad + r * (h * scale + pad), pad + c * (w * scale + pad)
         sheet[y0:y0 + h * scale, x0:x0 + w * scale] = big
+    for c, text in enumerate((labels or [])[:cols]):
+        _put_text(sheet, text, pad + c * (w * scale + pad) + 2, top - 7)
+    if legend:
+        sheet = np.concatenate([sheet, class_legend(legend, sheet.shape[1])], axis=0)
     return sheet
+
+
+# Text in figures: OpenCV's plain font at a size readable at 1:1 (13 px capitals).
+LABEL_PX = 24
+_FONT_SCALE = 0.5
+
+
+def _put_text(img: np.ndarray, text: str, x: int, y: int, color=(235, 235, 235)) -> None:
+    import cv2
+
+    cv2.putText(img, text, (int(x), int(y)), cv2.FONT_HERSHEY_SIMPLEX, _FONT_SCALE, color, 1, cv2.LINE_AA)
+
+
+def class_legend(classes: list[str], width: int) -> np.ndarray:
+    """A strip of colour swatches with the class names (the key of every class-map image)."""
+    import cv2
+
+    from ..model.classes import CLASS_COLORS_RGB
+
+    items = [(c, CLASS_COLORS_RGB.get(c, (255, 0, 255))) for c in classes]
+    sizes = [cv2.getTextSize(c, cv2.FONT_HERSHEY_SIMPLEX, _FONT_SCALE, 1)[0][0] + 30 for c, _ in items]
+    lines, x = 1, 6
+    for s in sizes:
+        if x + s > width and x > 6:
+            lines, x = lines + 1, 6
+        x += s
+    strip = np.full((lines * LABEL_PX + 4, width, 3), 40, np.uint8)
+    x, y = 6, 4
+    for (name, rgb), s in zip(items, sizes):
+        if x + s > width and x > 6:
+            x, y = 6, y + LABEL_PX
+        strip[y + 4:y + 18, x:x + 14] = rgb
+        cv2.rectangle(strip, (x, y + 4), (x + 13, y + 17), (200, 200, 200), 1)
+        _put_text(strip, name, x + 19, y + 16)
+        x += s
+    return strip
 
 
 def save_png(path: str | Path, rgb: np.ndarray) -> None:

@@ -347,8 +347,10 @@ def _color(c):
     return tuple(int(x) for x in c)
 
 
-def overlay(frame_yuv: np.ndarray, truth: dict, det: dict, baseline: dict | None = None, scale: int = 3) -> np.ndarray:
-    """RGB drawing of a frame with the truth (green), our detections (red) and a baseline's (blue)."""
+def overlay(frame_yuv: np.ndarray, truth: dict, det: dict, baseline: dict | None = None, scale: int = 3,
+            baseline_name: str = "baseline") -> np.ndarray:
+    """RGB drawing of a frame with the truth (green), our detections (red) and a baseline's (blue), and
+    a key strip below the frame."""
     import cv2
 
     from .report import yuv_to_rgb
@@ -376,11 +378,33 @@ def overlay(frame_yuv: np.ndarray, truth: dict, det: dict, baseline: dict | None
         if d.get("ball"):
             cv2.circle(img, P(d["ball"]["image"]), max(2, int(d["ball"]["radius_px"] * scale)), col, 1)
 
-    draw(truth, _color((60, 230, 60)), 1, True)
+    keys = [("truth", TRUTH_RGB)] + ([(baseline_name, BASELINE_RGB)] if baseline is not None else []) + [("ours", OURS_RGB)]
+    draw(truth, _color(TRUTH_RGB), 1, True)
     if baseline is not None:
-        draw(baseline, _color((70, 120, 255)), 1, False)
-    draw(det, _color((255, 60, 40)), 1, False)
-    return img
+        draw(baseline, _color(BASELINE_RGB), 1, False)
+    draw(det, _color(OURS_RGB), 1, False)
+    return np.concatenate([img, _overlay_key(keys, img.shape[1])], axis=0)
+
+
+# The overlay's colours (RGB), keyed in the strip under every overlay.
+TRUTH_RGB, OURS_RGB, BASELINE_RGB = (60, 230, 60), (255, 30, 30), (70, 140, 255)
+
+
+def _overlay_key(keys: list[tuple[str, tuple]], width: int) -> np.ndarray:
+    """The key of an overlay: who draws in which colour, and what each mark means."""
+    import cv2
+
+    from .report import LABEL_PX, _put_text
+
+    strip = np.full((2 * LABEL_PX + 4, width, 3), 30, np.uint8)
+    x = 6
+    for name, rgb in keys:
+        cv2.line(strip, (x, 14), (x + 22, 14), _color(rgb), 2, cv2.LINE_AA)
+        _put_text(strip, name, x + 28, 19)
+        x += 40 + cv2.getTextSize(name, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)[0][0]
+    _put_text(strip, "line: field line   L/T/X: corner   +: centre circle   box: robot   ring: ball",
+              6, LABEL_PX + 19, (200, 200, 200))
+    return strip
 
 
 def _pick_samples(imageset, n: int) -> list[int]:
@@ -478,7 +502,7 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
 
                 robot_base_pairs.append((truth, detect_robots_contours(cm, cam, src.classes)))
             if i in draw_ids:
-                drawings.append((fr.id, overlay(yuv, truth, det, base)))
+                drawings.append((fr.id, overlay(yuv, truth, det, base, baseline_name="OpenCV LSD")))
 
     n = max(len(pairs), 1)
     figures = {"set": str(imageset.root), "frames": len(pairs),

@@ -109,7 +109,7 @@ def speed_figure(fit: OdometryFit):
 
 
 def square_figure(result: dict):
-    fig = new_figure(11.0, 5.5)
+    fig = new_figure(11.0, 7.0)
     for k, (shape, r) in enumerate(result.items()):
         ax = fig.add_subplot(1, 2, k + 1)
         for j, d in enumerate(r["with"]["paths"]):
@@ -128,7 +128,8 @@ def square_figure(result: dict):
                      f"{r['with']['end_error_mm']:.1f} mm (x{r['ratio']:.1f})", fontsize=9)
         ax.set_xlabel("x (mm)")
         ax.set_ylabel("y (mm)")
-        ax.legend(fontsize=6)
+        # Below the axes, at the size of the axis labels, so that it covers no path and can be read.
+        ax.legend(fontsize=9, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False)
     fig.tight_layout()
     return fig
 

@@ -82,6 +82,11 @@ def fit_odometry(warmup_path: str | Path, out: str | Path, tables: str | Path | 
     truth = RobotTruth.from_json(read_truth(truth_path)) if truth_path is not None else None
     fit = fit_warmup(w)
     missing_required = {k: v for k, v in fit.missing.items() if k in REQUIRED}
+    if missing_required and set(missing_required) >= set(REQUIRED):
+        # Nothing measured (a robot that never moved): a table of defaults is no calibration.
+        k, why = next(iter(missing_required.items()))
+        raise DataError(warmup_path, f"nothing to fit: every figure is missing ({k}: {why}); a warm-up whose "
+                                     f"robot never moves calibrates nothing")
     if strict and missing_required:
         k, why = next(iter(missing_required.items()))
         raise DataError(warmup_path, f"{k} missing: {why} (and {len(missing_required) - 1} more)"

@@ -1,0 +1,173 @@
+"""The validation layer (io/schema.py) and the issue-20 rough edges: one line naming file, key and value."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from cmdash_tools.cli import main
+from cmdash_tools.errors import DataError
+from cmdash_tools.io import schema as S
+
+from . import independent_data as D
+from . import independent_warmup as W
+from .conftest import TEKKOTSU
+
+TM, COL = TEKKOTSU / "7general.tm", TEKKOTSU / "default.col"
+
+
+def invoke(args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def one_error(res) -> str:
+    assert res.exit_code == 1 and isinstance(res.exception, SystemExit), (res.stderr, res.exception)
+    errors = [ln for ln in res.stderr.strip().splitlines() if ln.startswith("error: ")]
+    assert len(errors) == 1 and "Traceback" not in res.stderr, res.stderr
+    return errors[0]
+
+
+@pytest.mark.parametrize("doc,key,value", [
+    ({"lines": 5}, "frames/0/truth/lines", "5"),
+    ({"robots": True}, "frames/0/truth/robots", "True"),
+    ({"ball": {"image": [1, 2], "radius_px": "big"}}, "frames/0/truth/ball/radius_px", "'big'"),
+    ({"lines": [{"image": [[1, 2], [1e308, 3]]}]}, "frames/0/truth/lines/0/image/1/0", "1e+308"),
+    ({"ball": {"image": [1, float("nan")]}}, "frames/0/truth/ball/image/1", "nan"),
+    ({"corners": [{"type": "Y", "image": [1, 2]}]}, "frames/0/truth/corners/0/type", "'Y'"),
+])
+def test_a_bad_value_is_named_by_file_key_and_value(doc, key, value):
+    with pytest.raises(DataError) as e:
+        S.validate(doc, S.ITEMS, "set.json", "frames/0/truth")
+    msg = str(e.value)
+    assert msg.startswith(f"set.json: {key}: ") and value in msg and "\n" not in msg, msg
+
+
+def test_detections_refuse_reversed_boxes_and_nan(tmp_path):
+    from cmdash_tools.io.detections import read_detections
+
+    def doc(det):
+        p = tmp_path / "d.json"
+        p.write_text(json.dumps({"format": "cmdash-detections/1", "set": "x", "frames": [{"id": "a", "detections": det}]}))
+        return p
+    with pytest.raises(DataError, match="robots/0/bbox.*u1 < u0"):
+        read_detections(doc({"robots": [{"bbox": [30, 2, 10, 40]}]}))
+    with pytest.raises(DataError, match="frames/0/detections/ball/image/0: not a finite number"):
+        read_detections(doc({"ball": {"image": [math.nan, 1]}}))
+    assert read_detections(doc({"robots": [{"bbox": [3, 2, 10, 40], "team": "red"}]}))["a"]["robots"]
+
+
+def test_overhead_frames_refuse_a_nan_time(tmp_path):
+    import cv2
+
+    from cmdash_tools.overhead.images import load_frames
+
+    cv2.imwrite(str(tmp_path / "a.png"), np.zeros((4, 4, 3), np.uint8))
+    (tmp_path / "frames.json").write_text('{"format": "cmdash-overhead-frames/1", "frames": [{"image": "a.png", "t": NaN}]}')
+    with pytest.raises(DataError, match="frames/0/t: not a finite number"):
+        load_frames(tmp_path)
+
+
+def test_inspect_a_table_beside_a_broken_manifest_still_reads_the_table(tmp_path):
+    res = invoke(["tables", "import", TM, "--colors", COL, "-o", tmp_path / "T"])
+    assert res.exit_code == 0, res.stderr
+    for manifest in (b"[1]", b"\x00\xff\xfe binary"):
+        (tmp_path / "T" / "manifest.json").write_bytes(manifest)
+        res = invoke(["tables", "inspect", tmp_path / "T" / "colortable.cmt"])
+        assert res.exit_code == 0 and "no provenance" in res.stdout, (res.stdout, res.stderr)
+
+
+def test_export_to_tm_of_a_table_tekkotsu_cannot_load_is_an_error(tmp_path):
+    D.field_set(tmp_path / "field", 3)
+    assert invoke(["train", "colortable", tmp_path / "field", "-o", tmp_path / "T"]).exit_code == 0
+    msg = one_error(invoke(["tables", "export", tmp_path / "T", "--to", "tm", "-o", tmp_path / "x.tm"]))
+    assert "32x64x64" in msg and "--resolution 16x64x64" in msg and not (tmp_path / "x.tm").exists()
+    res = invoke(["tables", "export", tmp_path / "T", "--to", "tm", "-o", tmp_path / "x.tm", "--resolution", "16x64x64"])
+    assert res.exit_code == 0 and (tmp_path / "x.tm").is_file(), res.stderr
+
+
+def test_fit_odometry_on_a_robot_that_never_moves_is_an_error(tmp_path):
+    W.write(tmp_path / "w.json", seed=1)
+    doc = json.loads((tmp_path / "w.json").read_text())
+    for run in doc["runs"]:
+        run["truth"] = [[t, 0.0, 0.0, 0.0] for t, *_ in run["truth"]]
+    (tmp_path / "still.json").write_text(json.dumps(doc))
+    msg = one_error(invoke(["fit", "odometry", tmp_path / "still.json", "-o", tmp_path / "T"]))
+    assert "still.json" in msg and not (tmp_path / "T").exists()
+
+
+def test_bench_help_lists_the_suites():
+    res = invoke(["bench", "--help"])
+    assert res.exit_code == 0 and "correction" in res.stdout and "segmentation" in res.stdout
+
+
+def test_calibrate_color_prints_short_coefficients(tmp_path):
+    D.uniform_set(tmp_path / "uni", 8, seed=7)
+    res = invoke(["calibrate", "color", tmp_path / "uni", "-o", tmp_path / "T"])
+    assert res.exit_code == 0, res.stderr
+    coeff_lines = [ln for ln in res.stdout.splitlines() if "radial [" in ln]
+    assert coeff_lines and all(len(tok.strip("[],")) <= 11 for ln in coeff_lines
+                               for tok in ln.split("radial ")[1].split())
+
+
+# --- a set corrected by `cmdash correct` is not corrected again; one synthetic camera by default
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cameras")
+    for args in (["synth", "uniform", d / "U", "--frames", "9", "--json"],
+                 ["synth", "field", d / "F", "--frames", "2", "--supersample", "1", "--json"],
+                 ["synth", "field", d / "F3", "--frames", "1", "--supersample", "1", "--camera-seed", "3"],
+                 ["calibrate", "color", d / "U", "-o", d / "T"],
+                 ["train", "colortable", d / "F", "--tables", d / "T", "-o", d / "T", "--holdout", "0"],
+                 ["correct", "--tables", d / "T", d / "F", "-o", d / "C"]):
+        res = invoke(args)
+        assert res.exit_code == 0, (args, res.stderr)
+    return d
+
+
+def test_every_renderer_uses_the_same_camera_by_default(synthetic):
+    from cmdash_tools.chroma.sidecar import synthetic_camera
+    from cmdash_tools.cli.common import CAMERA_SEED
+
+    metas = [json.loads((synthetic / n / "set.json").read_text()) for n in ("U", "F", "F3")]
+    assert [synthetic_camera(m) for m in metas] == [CAMERA_SEED, CAMERA_SEED, 3]
+    u = json.loads((synthetic / "U.distortion.json").read_text())["coefficients"]
+    f = json.loads((synthetic / "F.distortion.json").read_text())["coefficients"]
+    assert u == f
+
+
+def test_tables_of_one_camera_on_another_cameras_set_warn(synthetic, tmp_path):
+    res = invoke(["correct", "--tables", synthetic / "T", synthetic / "F3", "-o", tmp_path / "C3"])
+    assert res.exit_code == 0 and "fitted on synthetic camera 7" in res.stderr and "camera 3" in res.stderr
+    res = invoke(["correct", "--tables", synthetic / "T", synthetic / "F", "-o", tmp_path / "C7"])
+    assert res.exit_code == 0 and "warning" not in res.stderr
+
+
+def test_a_corrected_set_is_never_corrected_again(synthetic, tmp_path):
+    msg = one_error(invoke(["correct", "--tables", synthetic / "T", synthetic / "C", "-o", tmp_path / "CC"]))
+    assert "already corrected" in msg and str(synthetic / "C") in msg
+    res = invoke(["segment", "--tables", synthetic / "T", synthetic / "C", "-o", tmp_path / "S", "--json"])
+    assert res.exit_code == 0 and "already corrected" in res.stderr
+    assert json.loads(res.stdout)["corrected"] is False
+    # The same frames through segment from the raw set, corrected once, give the same masks.
+    res = invoke(["segment", "--tables", synthetic / "T", synthetic / "F", "-o", tmp_path / "S_raw", "--json"])
+    assert json.loads(res.stdout)["corrected"] is True
+    for m in (tmp_path / "S" / "masks").iterdir():
+        assert m.read_bytes() == (tmp_path / "S_raw" / "masks" / m.name).read_bytes()
+
+
+def test_segment_writes_a_colour_preview_of_each_mask(synthetic, tmp_path):
+    import cv2
+
+    res = invoke(["segment", "--tables", synthetic / "T", synthetic / "F", "-o", tmp_path / "S", "--json"])
+    assert res.exit_code == 0, res.stderr
+    regions = json.loads((tmp_path / "S" / "regions.json").read_text())
+    for fr in regions["frames"]:
+        mask = cv2.imread(str(tmp_path / "S" / fr["mask"]), cv2.IMREAD_UNCHANGED)
+        prev = cv2.imread(str(tmp_path / "S" / fr["preview"]), cv2.IMREAD_COLOR)
+        assert prev.shape[1] == 2 * mask.shape[1] and prev.shape[0] > 2 * mask.shape[0]  # the key below
+        assert prev[: 2 * mask.shape[0]].std() > 10  # not black
