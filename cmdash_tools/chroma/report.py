@@ -111,7 +111,8 @@ def write_report(out_dir: Path, data, coeffs, fits, after, prof_before, prof_aft
     fid = data.set.frames[k].id
     rep.figure(_residual_figure(data.frames[k], after[k], fid), "residual_sample.png",
                f"Frame {fid} ({data.surfaces[k]}): value - frame mean, before (top) and after (bottom)")
-    sheet = contact_sheet([yuv_to_rgb(data.frames[k]), yuv_to_rgb(after[k])], cols=2, scale=2)
+    sheet = contact_sheet([yuv_to_rgb(data.frames[k]), yuv_to_rgb(after[k])], cols=2, scale=2,
+                          labels=["observed", "corrected"])
     rep.image(sheet, "sample_rgb.png", f"Frame {fid} as RGB: observed (left), corrected (right)")
     rep.heading("Fitted model")
     rep.figure(_model_figure(coeffs, prof_before.shape[1]), "model.png", "Radial and Intensity per channel")

@@ -141,7 +141,7 @@ def step_correct(out: Path, rep: Report) -> dict:
     for i in range(min(4, len(raw))):
         pics += [yuv_to_rgb(raw.read_image(i)), yuv_to_rgb(cor.read_image(i))]
     rep.heading("Corrected field frames")
-    rep.image(contact_sheet(pics, cols=4), "corrected.png", "Sample field frames: as seen, and corrected by the core", scale=1)
+    rep.image(contact_sheet(pics, cols=4, labels=["as seen", "corrected by the core"] * 2), "corrected.png", "Sample field frames: as seen, and corrected by the core", scale=1)
     return {"headline": f"{len(cor)} field frames corrected by the core", "frames": len(cor)}
 
 

@@ -72,5 +72,6 @@ def _sheets(path: Path, keep: list) -> list[str]:
 
     save_png(path, contact_sheet([yuv_to_rgb(y) for y, _ in keep], cols=6, scale=2))
     mpath = _mask_sheet_path(path)
-    save_png(mpath, contact_sheet([class_map_to_rgb(m, CANONICAL_CLASSES) for _, m in keep], cols=6, scale=1))
+    save_png(mpath, contact_sheet([class_map_to_rgb(m, CANONICAL_CLASSES) for _, m in keep], cols=6, scale=1,
+                                  legend=list(CANONICAL_CLASSES)))
     return [str(path), str(mpath)]
