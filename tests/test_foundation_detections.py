@@ -18,7 +18,7 @@ SAMPLE = CALIB_DATA / "samples" / "field_heldout"
     ({"format": "cmdash-detections/1", "frames": [{"id": "a", "detections": {}}, {"id": "a", "detections": {}}]},
      "duplicate"),
     ({"format": "cmdash-detections/1", "frames": [{"id": "a", "detections": {"corners": [{"type": "Y", "image": [1, 2]}]}}]},
-     "type L, T or X"),
+     "corners/0/type: .Y. is not one of"),
     ({"format": "cmdash-detections/1", "frames": [{"id": "a", "detections": {"robots": [{"bbox": [1, 2, 3]}]}}]},
      "bbox"),
     ({"format": "cmdash-detections/1", "frames": [{"id": "a", "detections": {"ball": {"image": [1, float("nan")]}}}]},

@@ -119,7 +119,7 @@ def test_bad_time_backwards(warmup, tmp_path):
 def test_bad_nan_pose(warmup, tmp_path):
     def edit(d):
         d["runs"][10]["truth"][5][3] = math.nan
-    _assert_error(*_bad(warmup, tmp_path, edit), "run 10", "sample 5", "not finite")
+    _assert_error(*_bad(warmup, tmp_path, edit), "runs/10/truth/5/3", "not a finite number")
 
 
 def test_no_max_speed_runs_is_partial(warmup, tmp_path):
