@@ -118,7 +118,7 @@ def _nan(doc):
 
 
 @pytest.mark.parametrize("mutate,words", [(_short, "run 2: truth covers only"), (_backwards, "run 3: time goes backwards"),
-                                          (_nan, "run 4: truth sample 5 is not finite")],
+                                          (_nan, "runs/4/truth/5/2: not a finite number")],
                          ids=["short", "backwards", "nan"])
 def test_bad_truth_exits_1_one_line(warm, tmp_path, mutate, words):
     doc = copy.deepcopy(warm[1])
