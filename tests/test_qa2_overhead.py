@@ -98,6 +98,6 @@ def test_corrupt_board_image_is_one_line(cal, tmp_path):
                           str(d / "cb" / "board.json"), str(tmp_path / "imgs"), "-o", str(tmp_path / "o.json"),
                           "--json"], capture_output=True, text=True)
     assert res.returncode == 1 and res.stdout == ""
-    lines = [ln for ln in res.stderr.strip().splitlines() if ln != "detecting board"]   # progress may come first
+    lines = [ln for ln in res.stderr.strip().splitlines() if not ln.startswith("detecting board")]  # progress first
     assert len(lines) == 1 and lines[0].startswith("error: ") and str(bad) in lines[0], res.stderr
     assert not (tmp_path / "o.json").exists() and not (tmp_path / "o_report").exists()
