@@ -59,7 +59,7 @@ def test_nan_pose(tmp_path):
     r = _run()
     r["truth"][5][2] = math.nan
     msg = _error(_doc(_run(), r), tmp_path)
-    assert "run 1" in msg and "sample 5" in msg and "not finite" in msg
+    assert "runs/1/truth/5/2: not a finite number" in msg  # named by read_json, before the run checks
 
 
 def test_time_backwards(tmp_path):

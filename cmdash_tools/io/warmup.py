@@ -154,7 +154,6 @@ def parse_warmup(obj: dict, path: str | Path | None = None) -> Warmup:
     if not isinstance(obj, dict) or obj.get("format") != FORMAT:
         fmt = obj.get("format") if isinstance(obj, dict) else None
         raise DataError(path, f"unknown format {fmt!r}, expected {FORMAT!r}")
-    S.validate(obj, WARMUP_SCHEMA, path)
     walk = obj.get("walk", "")
     if not isinstance(walk, str):
         raise DataError(path, "walk must be a string (the walk parameter set's name)")
@@ -205,6 +204,8 @@ def parse_warmup(obj: dict, path: str | Path | None = None) -> Warmup:
         runs.append(Run(index=i, kind=kind, command=command, target=target, duration=float(duration),
                         truth=truth, direction=direction,
                         extra={k: copy.deepcopy(v) for k, v in r.items() if k not in known}))
+    # After the checks above (whose messages name the run and the sample): the ranges they do not check.
+    S.validate(obj, WARMUP_SCHEMA, path)
     extra = {k: copy.deepcopy(v) for k, v in obj.items() if k not in ("format", "walk", "runs")}
     return Warmup(walk=walk, runs=runs, extra=extra, path=Path(path) if path is not None else None)
 
