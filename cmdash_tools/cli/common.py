@@ -199,3 +199,22 @@ class _LineProgress:
         for item in self.iterable if self.iterable is not None else range(self.length or 0):
             yield item
             self.update(1)
+
+
+def workers_option(fn):
+    """`--workers N` and `--dask ADDRESS` for a command that works frame by frame (cmdash_tools.parallel).
+
+    The command receives `workers` (an int, or None: every core) and `dask` (an address, or None); hand both
+    to the library function, which hands them to cmdash_tools.parallel.map_frames.
+    """
+    def check(ctx, param, value):
+        if value is not None and ctx.params.get("workers") is not None:
+            raise click.UsageError("give --workers or --dask, not both")
+        return value
+
+    fn = click.option("--dask", "dask", metavar="ADDRESS", default=None, callback=check,
+                      help="Spread the frames over a running Dask scheduler's workers (tcp://host:8786); needs "
+                           "pip install 'cmdash-tools[dask]' and workers that can read the data (docs/parallel.md).")(fn)
+    fn = click.option("--workers", "workers", type=click.IntRange(min=1), default=None, is_eager=True,
+                      help="Worker processes on this machine (default: every core); the outputs do not depend on it.")(fn)
+    return fn
