@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import click
 
-from .common import emit, force_option, json_option, log, run_command
+from .common import SEED, emit, force_option, json_option, log, run_command, writes_tables
 from .groups import fit, synth
 
 
 @synth.command("warmup")
 @click.argument("out", type=click.Path(dir_okay=False))
-@click.option("--seed", type=int, default=0, show_default=True, help="Draws the robot's hidden errors and the noise.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Draws the robot's hidden errors and the noise.")
 @click.option("--case", type=click.Choice(["normal", "strong"]), default="normal", show_default=True,
               help="strong: a strafe turn of 0.2-0.6 rad/s at full strafe, 0.3 s ramps, 3 mm sway, 5 mm camera noise.")
 @force_option
@@ -40,6 +40,7 @@ def synth_warmup_cmd(out, seed, case, force, as_json):
               help="Period of the onboard pipeline (s; default 1/30).")
 @force_option
 @json_option
+@writes_tables
 @run_command
 def fit_odometry_cmd(warmup, out, tables, truth, strict, tick, force, as_json):
     """Measure max speeds and fit correction factors from WARMUP; write the odometry table and a report."""

@@ -61,6 +61,8 @@ def parse_resolution(text: str) -> tuple[int, int, int]:
         parts = ()
     if len(parts) != 3:
         raise ValueError(f"resolution {text!r}: expected NYxNUxNV, e.g. 32x64x64")
+    if any(n < 1 or n > 256 or n & (n - 1) for n in parts):
+        raise ValueError(f"resolution {text!r}: each channel must be a power of two in 1..256")
     return parts
 
 
@@ -469,7 +471,8 @@ def write_report(res: TrainResult, imageset: ImageSet, opts: TrainOptions, out_d
             tiles += [yuv_to_rgb(frame), class_map_to_rgb(mask, classes), class_map_to_rgb(seg_t.class_map(), classes),
                       class_map_to_rgb(seg_b.class_map(), classes)]
         if tiles:
-            rep.image(contact_sheet(tiles, cols=4, scale=2), "heldout_frames.png",
+            rep.image(contact_sheet(tiles, cols=4, scale=2, labels=["frame", "labels", "trained table", "CMVision boxes"],
+                                    legend=list(classes)), "heldout_frames.png",
                       "Held-out frames: image, labels, trained table, CMVision boxes")
     else:
         rep.text("No frames were held out (--holdout 0): no figures.")

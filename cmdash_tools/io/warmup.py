@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataError
+from . import schema as S
 from .atomic import check_output, read_json, write_json
 
 FORMAT = "cmdash-warmup/1"
@@ -139,6 +140,15 @@ def _truth(path, where: str, raw) -> np.ndarray:
     return a
 
 
+# Types and ranges (the validation layer, io/schema.py): commands in mm/s and rad/s, targets in mm and
+# rad, durations in s, truth samples [t, x, y, theta]. The relations between them are checked below.
+WARMUP_SCHEMA = S.obj({"runs": S.array_of(S.obj(
+    {"kind": {"enum": list(KINDS)}},
+    {"command": S.point(3, 1e5), "target": S.nullable(S.point(3, S.MM)), "duration": S.number(0, 1e5, exclusive_min=True),
+     "truth": S.points(4, S.MM), "direction": {"type": "string"}}), 1)},
+    {"walk": {"type": "string"}})
+
+
 def parse_warmup(obj: dict, path: str | Path | None = None) -> Warmup:
     """Validate a parsed `cmdash-warmup/1` document; DataError names `path` and the run index."""
     if not isinstance(obj, dict) or obj.get("format") != FORMAT:
@@ -194,6 +204,8 @@ def parse_warmup(obj: dict, path: str | Path | None = None) -> Warmup:
         runs.append(Run(index=i, kind=kind, command=command, target=target, duration=float(duration),
                         truth=truth, direction=direction,
                         extra={k: copy.deepcopy(v) for k, v in r.items() if k not in known}))
+    # After the checks above (whose messages name the run and the sample): the ranges they do not check.
+    S.validate(obj, WARMUP_SCHEMA, path)
     extra = {k: copy.deepcopy(v) for k, v in obj.items() if k not in ("format", "walk", "runs")}
     return Warmup(walk=walk, runs=runs, extra=extra, path=Path(path) if path is not None else None)
 
