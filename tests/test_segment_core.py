@@ -179,3 +179,118 @@ def test_segment_without_colortable_is_an_error(cli, tmp_path, rng):
     r = cli(["segment", "--tables", tmp_path / "b", tmp_path / "set", "-o", tmp_path / "seg"])
     assert r.exit_code == 1 and "no colortable" in r.stderr and "manifest.json" in r.stderr
     assert not (tmp_path / "seg").exists()
+
+
+def _real_correction():
+    from cmdash_tools.chroma.calibrate import build_tables
+    from cmdash_tools.chroma.model import random_coefficients
+
+    t = build_tables(random_coefficients(np.random.default_rng(4)), 208, 160)
+    return (t["radius"], t["correction_y"], t["correction_u"], t["correction_v"])
+
+
+def _everything(seg):
+    return seg.class_map(), seg.runs(), seg.regions(), [seg.class_list(c) for c in range(7)]
+
+
+def _assert_same(a, b):
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert a[2].keys() == b[2].keys() and all(np.array_equal(a[2][k], b[2][k]) for k in a[2])
+    assert a[3] == b[3]
+
+
+@pytest.mark.parametrize("corrected", [False, True])
+def test_run_scans_identical_and_exact_on_the_real_frames(tekkotsu, corrected):
+    """Vector, word and scalar run scans: byte-identical runs, regions and lists on the five real
+    frames, with and without the fused correction and the noise filter; without the filter each
+    path's regions equal scikit-image's labelling of its class map."""
+    cells, frames = tekkotsu
+    corr = _real_correction() if corrected else None
+    for noise, merge in [(False, None), (True, None), (False, [0.75] * 7), (True, [0.75] * 7)]:
+        segs = {scan: make_segmenter(cells, 208, 160, correction=corr, min_area=[8] * 7, merge=merge,
+                                     max_runs=208 * 160, max_regions=208 * 160, run_scan=scan, noise_filter=noise)
+                for scan in ("scalar", "word", "vector")}
+        for f in frames:
+            got = {}
+            for scan, seg in segs.items():
+                seg.process(f)
+                got[scan] = _everything(seg)
+                if merge is None:  # merging changes regions on purpose
+                    assert_same_regions(seg, seg.class_map())
+            _assert_same(got["vector"], got["scalar"])
+            _assert_same(got["word"], got["scalar"])
+
+
+def test_run_scans_identical_on_random_class_maps(rng):
+    for w, h in [(208, 160), (17, 5), (64, 9), (1, 1)]:
+        for p in (0.05, 0.5, 1.0):
+            m = rng.integers(0, 5, (h, w), dtype=np.uint8)
+            keep = rng.random((h, w)) >= p
+            m[keep] = np.repeat(np.arange(w)[None, :] // 6 % 5, h, 0)[keep].astype(np.uint8)
+            for noise, merge in [(False, []), (True, []), (True, [0.0, 0.6])]:
+                out = {}
+                for scan in ("scalar", "word", "vector"):
+                    seg = _core.Segmenter(w, h, w * h, w * h, [1, 1, 3, 1, 1], merge, run_scan=scan,
+                                          noise_filter=noise)
+                    seg.process_class_map(m)
+                    out[scan] = (seg.class_map(), seg.runs(), seg.regions(), [seg.class_list(c) for c in range(5)])
+                    if not merge:
+                        assert_same_regions(seg, seg.class_map())
+                _assert_same(out["vector"], out["scalar"])
+                _assert_same(out["word"], out["scalar"])
+
+
+def test_noise_filter_on_the_real_frames(tekkotsu):
+    """Fewer runs and regions; the runs rebuild the filtered class map, which differs from the
+    table lookup only where speckle was dropped (to class 0) or a gap bridged: a pixel given a class
+    lies between two unchanged pixels of that class in its row."""
+    cells, frames = tekkotsu
+    plain = make_segmenter(cells, 208, 160, max_runs=208 * 160, max_regions=208 * 160)
+    filt = make_segmenter(cells, 208, 160, max_runs=208 * 160, max_regions=208 * 160, noise_filter=True)
+    assert filt.noise_filter and not plain.noise_filter
+    for f in frames:
+        plain.process(f)
+        filt.process(f)
+        assert filt.num_runs < 0.8 * plain.num_runs and filt.num_regions < plain.num_regions
+        m, raw = filt.class_map(), numpy_lookup(cells, f)
+        changed = m != raw
+        assert changed.any()
+        for y, x in np.argwhere(changed & (m != 0)):
+            left = [u for u in range(x - 1, -1, -1) if not changed[y, u]]
+            right = [u for u in range(x + 1, 208) if not changed[y, u]]
+            assert left and right and m[y, left[0]] == m[y, x] == m[y, right[0]]
+        back = np.full_like(m, 255)
+        for x0, x1, y, c, _ in filt.runs():
+            back[y, x0:x1 + 1] = c
+        assert np.array_equal(back, m)
+
+
+def test_segment_command_noise_filter(cli, tmp_path):
+    from .independent_data import tekkotsu_set
+
+    cli(["tables", "import", TEKKOTSU / "7general.tm", "--colors", TEKKOTSU / "default.col", "-o", tmp_path / "b"])
+    manifest = json.loads((tmp_path / "b" / "manifest.json").read_text())
+    entry = manifest["tables"]["colortable"]
+    assert entry["noise_filter"] == {"enabled": False, "max_run": 4, "min_burst": 4, "max_gap": 4}
+    tekkotsu_set(tmp_path / "set")
+    outs = {}
+    for flag in ("--no-noise-filter", "--noise-filter"):
+        r = cli(["segment", "--tables", tmp_path / "b", tmp_path / "set", "-o", tmp_path / flag, flag, "--json"])
+        assert r.exit_code == 0, r.output
+        outs[flag] = json.loads(r.stdout)
+        doc = json.loads((tmp_path / flag / "regions.json").read_text())
+        assert doc["noise_filter"]["enabled"] is (flag == "--noise-filter")
+    assert outs["--noise-filter"]["runs"] < outs["--no-noise-filter"]["runs"]
+    assert outs["--noise-filter"]["regions"] < outs["--no-noise-filter"]["regions"]
+
+
+def test_bad_noise_filter_entry_is_one_line(cli, tmp_path):
+    cli(["tables", "import", TEKKOTSU / "7general.tm", "--colors", TEKKOTSU / "default.col", "-o", tmp_path / "b"])
+    path = tmp_path / "b" / "manifest.json"
+    text = path.read_text().replace('"min_burst": 4', '"min_burst": "four"')
+    assert text != path.read_text()
+    path.write_text(text)
+    _tiny_set(tmp_path / "set", np.random.default_rng(1), 1)
+    r = cli(["segment", "--tables", tmp_path / "b", tmp_path / "set", "-o", tmp_path / "seg"])
+    assert r.exit_code == 1 and "noise_filter.min_burst" in r.stderr and "manifest.json" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "seg").exists()

@@ -3,8 +3,12 @@ frames, the core beside the OpenCV/NumPy pipeline a user would write (fancy-inde
 cv2.connectedComponentsWithStats per class), both on one thread.
 
 Frames: synthetic field frames (rendered with distortion, table trained on them, the oracle
-correction of their camera), and the real ERS-7 frames with Tekkotsu's 7general.tm (no correction:
-their camera's distortion is unknown) when tests/data/tekkotsu is present.
+correction of their camera), and the five real ERS-7 frames of ../shared/data/tekkotsu (else the
+copy in tests/data/tekkotsu) with Tekkotsu's 7general.tm and the minimum areas and merge densities
+of its default.col, as a bundle imported from them holds: without and with a correction (their own
+camera's distortion is unknown, so the rendered camera's tables stand in: the cost is the same),
+without and with the noise filter. Each case prints the core's split: CPU us a frame of classify,
+runs, union-find, regions, lists and merging (the differences of `Segmenter.profile`'s prefixes).
 """
 
 from __future__ import annotations
@@ -15,7 +19,8 @@ import numpy as np
 from ..paths import ROOT
 from . import Case, opencv_single_thread, suite
 
-TEKKOTSU = ROOT / "tests" / "data" / "tekkotsu"
+TEKKOTSU_DIRS = [ROOT.parent / "shared" / "data" / "tekkotsu", ROOT / "tests" / "data" / "tekkotsu"]
+STEPS = ["classify", "runs", "union_find", "regions", "lists", "merging"]
 TARGET_RATE = 10_000.0
 TARGET_RATIO = 5.0
 
@@ -64,22 +69,35 @@ def _synthetic_setup(frames: int = 8, seed: int = 7):
 
 
 def _tekkotsu_setup():
-    from ..colortable.interchange import read_tm
+    """(frames, cells, min_area, merge) of the real frames with 7general.tm and default.col, or None."""
+    from ..colortable.convert import import_file
     from ..io.imageset import read_png
 
-    frames = [read_png(TEKKOTSU / f"test{k}.png", 3) for k in range(1, 6) if (TEKKOTSU / f"test{k}.png").is_file()]
-    if not frames or not (TEKKOTSU / "7general.tm").is_file():
-        return None
-    return np.stack(frames), read_tm(TEKKOTSU / "7general.tm").cells
+    for d in TEKKOTSU_DIRS:
+        pngs = [d / f"test{k}.png" for k in range(1, 6) if (d / f"test{k}.png").is_file()]
+        if pngs and (d / "7general.tm").is_file() and (d / "default.col").is_file():
+            cells, meta, _ = import_file(d / "7general.tm", d / "default.col", None)
+            return np.stack([read_png(p, 3) for p in pngs]), cells, meta["min_area"], meta["merge"]
+    return None
 
 
-def _case(name: str, frames: np.ndarray, cells: np.ndarray, correction, ncls: int, min_area: int) -> Case:
-    import cv2
+def split_of(seg, frames) -> dict:
+    """CPU us a frame of each step (the core's `profile`: best of 5 timings of cumulative prefixes)."""
+    cum = seg.profile(frames, passes=max(1, 100 // len(frames)), repeats=5)
+    out = {STEPS[0]: cum[0]}
+    for k in range(1, len(STEPS)):
+        out[STEPS[k]] = max(0.0, cum[k] - cum[k - 1])
+    out["total"] = cum[-1]
+    return {k: round(v, 1) for k, v in out.items()}
 
+
+def _case(name: str, frames: np.ndarray, cells: np.ndarray, correction, ncls: int, min_area, merge=None,
+          noise: bool = False) -> Case:
     from ..colortable.onboard import make_segmenter, memory_bytes
 
-    seg = make_segmenter(cells, frames.shape[2], frames.shape[1], correction=correction,
-                         min_area=[min_area] * ncls)
+    areas = [min_area] * ncls if isinstance(min_area, int) else list(min_area)
+    seg = make_segmenter(cells, frames.shape[2], frames.shape[1], correction=correction, min_area=areas,
+                         merge=merge, noise_filter=noise)
     base = baseline_pipeline(cells, correction, ncls)
 
     def ours() -> int:
@@ -91,35 +109,33 @@ def _case(name: str, frames: np.ndarray, cells: np.ndarray, correction, ncls: in
             base(f)
         return len(frames)
 
-    # Exactness first: a benchmark of a wrong answer is worthless.
+    # Exactness first: a benchmark of a wrong answer is worthless. (The noise filter changes the
+    # class map on purpose; its runs must still rebuild it.)
+    runs, regions, listed = [], [], []
     for f in frames:
         seg.process(f)
-        cls, _ = base(f)
-        if not np.array_equal(seg.class_map(), cls):
-            raise RuntimeError(f"{name}: core and baseline class maps differ")
-    runs = []
-    for f in frames:
-        seg.process(f)
-        runs.append((seg.num_runs, seg.num_regions))
+        if not noise:
+            cls, _ = base(f)
+            if not np.array_equal(seg.class_map(), cls):
+                raise RuntimeError(f"{name}: core and baseline class maps differ")
+        runs.append(seg.num_runs)
+        regions.append(seg.num_regions)
+        listed.append(sum(len(seg.class_list(c)) for c in range(1, ncls)))
+    split = split_of(seg, frames)
     mem = memory_bytes(seg)
-    # CPU time of the core's call, beside the harness's wall-clock rate: on a shared machine the
-    # latter also counts time the process waited for a core.
-    import time
-
-    reps = max(1, 2000 // len(frames))
-    c0 = time.process_time()
-    for _ in range(reps):
-        seg.process_many(frames)
-    cpu_us = (time.process_time() - c0) / (reps * len(frames)) * 1e6
     return Case(name=name, run=ours, baseline=opencv_single_thread(theirs),
                 baseline_name="numpy lookups + cv2.connectedComponentsWithStats per class",
                 target_rate=TARGET_RATE, target_ratio=TARGET_RATIO,
-                notes={"memory_bytes": mem,
+                notes={"memory_bytes": mem, "split_us": split,
+                       "runs": float(np.mean(runs)), "regions": float(np.mean(regions)),
+                       "listed_regions": float(np.mean(listed)),
                        "detail": f"table {cells.shape[0]}x{cells.shape[1]}x{cells.shape[2]}, "
-                                 f"{'with' if correction is not None else 'no'} correction, {len(frames)} frames, "
-                                 f"mean {np.mean([r for r, _ in runs]):.0f} runs and "
-                                 f"{np.mean([g for _, g in runs]):.0f} regions per frame; core CPU time "
-                                 f"{cpu_us:.1f} us/frame ({1e6 / cpu_us:,.0f} frames/s of CPU)"})
+                                 f"{'with' if correction is not None else 'no'} correction, "
+                                 f"noise filter {'on' if noise else 'off'}, {len(frames)} frames, "
+                                 f"mean {np.mean(runs):.0f} runs, {np.mean(regions):.0f} regions, "
+                                 f"{np.mean(listed):.0f} listed (min area, merged) per frame; core CPU us/frame: "
+                                 + ", ".join(f"{k} {v}" for k, v in split.items())
+                                 + f" ({1e6 / max(split['total'], 1e-9):,.0f} frames/s of CPU)"})
 
 
 @suite("segmentation")
@@ -128,7 +144,11 @@ def segmentation_suite() -> list[Case]:
     cases = [_case("segment 208x160 field frame (corr+class+runs+regions)", frames, cells, correction, ncls, 4)]
     tk = _tekkotsu_setup()
     if tk is not None:
-        tframes, tcells = tk
-        cases.append(_case("segment 208x160 real ERS-7 frame (7general.tm)", tframes, tcells, None,
-                           int(tcells.max()) + 1, 4))
+        tframes, tcells, tmin, tmerge = tk
+        n = len(tmin)
+        for corr in (None, correction):
+            for noise in (False, True):
+                label = f"real ERS-7 7general.tm .col, {'corr' if corr is not None else 'no corr'}" \
+                        f"{', noise filter' if noise else ''}"
+                cases.append(_case(label, tframes, tcells, corr, n, tmin, tmerge, noise))
     return cases

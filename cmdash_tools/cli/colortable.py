@@ -155,17 +155,21 @@ def _write_boxes(res, classes, canonical, path: Path) -> None:
 @click.option("--min-area", type=click.IntRange(min=0), default=None,
               help="Minimum region area for every class (default: the table's).")
 @click.option("--no-merge", is_flag=True, help="Disable density merging of regions.")
+@click.option("--noise-filter/--no-noise-filter", "noise_filter", default=None,
+              help="Drop bursts of tiny runs and bridge narrow gaps (Tekkotsu's encoder; parameters from the "
+                   "bundle's colortable entry). Default: as the bundle says (off unless it turns it on).")
 @force_option
 @json_option
 @run_command
-def segment_cmd(tables_path, imageset, out, no_correction, min_area, no_merge, force, as_json):
+def segment_cmd(tables_path, imageset, out, no_correction, min_area, no_merge, noise_filter, force, as_json):
     """Run the onboard colour segmentation over a set: class masks and regions.json."""
     from ..colortable.segment import segment_set
 
     s = segment_set(tables_path, imageset, out, force=force, use_correction=not no_correction, min_area=min_area,
-                    use_merge=not no_merge, progress=lambda it: progress(it, "segmenting"))
-    emit(s, as_json, [f"segmented {s['frames']} frame(s){' (corrected)' if s['corrected'] else ''} -> {out}: "
-                      f"{s['regions']} regions, {s['overflow_frames']} frame(s) with overflow; "
+                    use_merge=not no_merge, progress=lambda it: progress(it, "segmenting"), noise_filter=noise_filter)
+    emit(s, as_json, [f"segmented {s['frames']} frame(s){' (corrected)' if s['corrected'] else ''}"
+                      f"{' (noise filter)' if s['noise_filter']['enabled'] else ''} -> {out}: "
+                      f"{s['runs']} runs, {s['regions']} regions, {s['overflow_frames']} frame(s) with overflow; "
                       f"onboard memory {s['memory_bytes']['total']} B"])
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import DataError
 from .interchange import (CMVisionColors, ColorClass, box_cube_disagreement, boxes_to_table, decode_tm, encode_tm,
                           format_cmvision, format_col, parse_col, parse_cmvision, read_col, read_cmvision, read_tm)
-from .onboard import DEFAULT_RESOLUTION, ColorTableInfo, canonical_names, default_rgb
+from .onboard import DEFAULT_RESOLUTION, NOISE_DEFAULTS, ColorTableInfo, canonical_names, default_rgb
 from .train import boxes_in_values, fit_boxes, priority_order
 
 TM_RESOLUTION = (16, 64, 64)  # what Tekkotsu's ERS-7 build is compiled for
@@ -54,6 +54,9 @@ def import_tm(path: Path, col_path: Path | None) -> tuple[np.ndarray, dict, list
         "classes": names, "canonical": canonical_names(names, "tekkotsu"), "resolution": list(tm.cells.shape),
         "min_area": [c.min_area for c in classes], "merge": [c.merge for c in classes],
         "colors_rgb": [list(c.rgb) for c in classes],
+        # Tekkotsu's encoder removes noise with these values; stored off so that imported tables
+        # segment exactly as CMVision2's plain encoder until asked (`cmdash segment --noise-filter`).
+        "noise_filter": dict(NOISE_DEFAULTS),
         "source": {"format": "tekkotsu-tm", "file": path.name, "tm_type": tm.tm_type, "tm_header": tm.header,
                    "tm_trailer_hex": tm.trailer.hex(), "tm_sha256": _sha(path.read_bytes()),
                    "col_file": col_path.name, "col_text": col_text},

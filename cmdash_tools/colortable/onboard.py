@@ -18,6 +18,9 @@ from ..model.classes import CANONICAL_CLASSES
 TABLE_NAME = "colortable"
 CORRECTION_TABLES = ("radius", "correction_y", "correction_u", "correction_v")
 DEFAULT_RESOLUTION = (32, 64, 64)
+# The segmenter's noise filter (docs/colortable.md): Tekkotsu's encoder's values, off unless the
+# bundle's `noise_filter` entry (or `cmdash segment --noise-filter`) turns it on.
+NOISE_DEFAULTS = {"enabled": False, "max_run": 4, "min_burst": 4, "max_gap": 4}
 
 # Names other colour lists use for the canonical classes. Tekkotsu's ERS-7 lists call the
 # low-saturation class (lines, walls, robot bodies) "unsaturated" and the goal's sky blue "blue";
@@ -59,6 +62,7 @@ class ColorTableInfo:
     merge: list[float]
     colors_rgb: list[tuple[int, int, int]]
     entry: dict = field(default_factory=dict)
+    noise: dict = field(default_factory=lambda: dict(NOISE_DEFAULTS))
 
     @property
     def resolution(self) -> tuple[int, int, int]:
@@ -120,7 +124,29 @@ def load_colortable(bundle: Bundle) -> ColorTableInfo:
         [default_rgb(c) for c in canonical]
     return ColorTableInfo(cells=cells, raw=bundle.raw(TABLE_NAME), classes=list(classes), canonical=list(canonical),
                           min_area=[int(a) for a in min_area], merge=[float(m) for m in merge],
-                          colors_rgb=[tuple(int(x) for x in c) for c in rgb], entry=dict(entry))
+                          colors_rgb=[tuple(int(x) for x in c) for c in rgb], entry=dict(entry),
+                          noise=noise_params(entry.get("noise_filter"), where))
+
+
+def noise_params(value, where=None) -> dict:
+    """The noise filter's parameters from a colortable entry's `noise_filter` (None: the defaults,
+    off): {"enabled": bool, "max_run": px, "min_burst": runs, "max_gap": px}; DataError when malformed."""
+    out = dict(NOISE_DEFAULTS)
+    if value is None:
+        return out
+    if not isinstance(value, dict) or set(value) - set(NOISE_DEFAULTS):
+        raise DataError(where, f"colortable entry: noise_filter must be an object with keys "
+                               f"{', '.join(NOISE_DEFAULTS)}")
+    for k, v in value.items():
+        if k == "enabled":
+            ok = isinstance(v, bool)
+        else:
+            ok = isinstance(v, int) and not isinstance(v, bool) and v >= (1 if k == "min_burst" else 0)
+        if not ok:
+            raise DataError(where, f"colortable entry: noise_filter.{k} must be "
+                                   f"{'true or false' if k == 'enabled' else 'a non-negative integer'}")
+        out[k] = v
+    return out
 
 
 def correction_bytes(bundle: Bundle, size: tuple[int, int] | None = None,
@@ -155,19 +181,29 @@ def _u8(b: bytes) -> np.ndarray:
 def make_segmenter(table: ColorTableInfo | np.ndarray, width: int = 208, height: int = 160,
                    correction: tuple | None = None, min_area: list[int] | None = None,
                    merge: list[float] | None = None, use_merge: bool = True, max_runs: int = 0,
-                   max_regions: int = 0, source=None):
+                   max_regions: int = 0, source=None, noise_filter: bool | None = None,
+                   noise: dict | None = None, run_scan: str = "vector"):
     """A core Segmenter sized for width x height pixels, holding the table (and the correction).
 
     `correction`: the four tables' file bytes (`correction_bytes`) or their arrays (radius H x W,
     then Y, U, V tables (nradius, 256)). Merge thresholds >= 1 disable merging (CMVision's rule).
+    The noise filter takes its parameters from `noise` (else the table's bundle entry, else the
+    defaults); `noise_filter` True/False overrides whether it is on. `run_scan` ("vector", "word",
+    "scalar") picks how run boundaries are found (the same runs every way).
     """
     from .._core import Segmenter
 
     if isinstance(table, ColorTableInfo):
         min_area = table.min_area if min_area is None else min_area
         merge = table.merge if merge is None else merge
+        noise = table.noise if noise is None else noise
+    nz = {**NOISE_DEFAULTS, **(noise or {})}
+    if noise_filter is not None:
+        nz["enabled"] = bool(noise_filter)
     dens = [m if (use_merge and 0 < m < 1) else 0.0 for m in (merge or [])]
-    seg = Segmenter(width, height, max_runs, max_regions, [int(a) for a in (min_area or [])], dens)
+    seg = Segmenter(width, height, max_runs, max_regions, [int(a) for a in (min_area or [])], dens,
+                    run_scan=run_scan, noise_filter=nz["enabled"], noise_max_run=nz["max_run"],
+                    noise_min_burst=nz["min_burst"], noise_max_gap=nz["max_gap"])
     if isinstance(table, ColorTableInfo):
         code, name = seg.load_table(_u8(table.raw))
         if code != 0:

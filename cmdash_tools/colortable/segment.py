@@ -25,19 +25,23 @@ REGIONS_FORMAT = "cmdash-regions/1"
 
 
 def segmenter_for(bundle_path, width: int, height: int, use_correction: bool = True,
-                  min_area: int | None = None, use_merge: bool = True, frames_source=None):
-    """(Segmenter, ColorTableInfo, corrected?) for a bundle and an image size (of `frames_source`'s frames)."""
+                  min_area: int | None = None, use_merge: bool = True, frames_source=None,
+                  noise_filter: bool | None = None):
+    """(Segmenter, ColorTableInfo, corrected?) for a bundle and an image size (of `frames_source`'s frames).
+
+    `noise_filter` None: as the bundle's colortable entry says (`noise_filter.enabled`, default off)."""
     bundle = load_bundle(bundle_path)
     info = load_colortable(bundle)
     corr = correction_bytes(bundle, (width, height), frames_source) if use_correction else None
     areas = None if min_area is None else [int(min_area)] * len(info.classes)
     seg = make_segmenter(info, width, height, correction=corr, min_area=areas, use_merge=use_merge,
-                         source=bundle.root)
+                         source=bundle.root, noise_filter=noise_filter)
     return seg, info, corr is not None
 
 
 def segment_set(bundle_path, set_path, out, force: bool = False, use_correction: bool = True,
-                min_area: int | None = None, use_merge: bool = True, progress=None) -> dict:
+                min_area: int | None = None, use_merge: bool = True, progress=None,
+                noise_filter: bool | None = None) -> dict:
     """Segment every frame of a set; write masks and regions.json into `out`; return a summary.
 
     `progress(iterable)` may return a context manager yielding the iterable (click's progress bar).
@@ -45,7 +49,8 @@ def segment_set(bundle_path, set_path, out, force: bool = False, use_correction:
     imageset = load_imageset(set_path)
     imageset.require_frames()
     seg, info, corrected = segmenter_for(bundle_path, imageset.width, imageset.height, use_correction, min_area,
-                                         use_merge, frames_source=imageset.json_path)
+                                         use_merge, frames_source=imageset.json_path, noise_filter=noise_filter)
+    noise = {**info.noise, "enabled": bool(seg.noise_filter)}
     frames_out, total_regions, overflow_frames = [], 0, 0
     iterator = range(len(imageset))
     bar = progress(iterator) if progress else contextlib.nullcontext(iterator)
@@ -63,8 +68,10 @@ def segment_set(bundle_path, set_path, out, force: bool = False, use_correction:
                                "runs_dropped": int(seg.runs_dropped), "regions_dropped": int(seg.regions_dropped)})
         write_json(Path(tmp) / "regions.json", {
             "format": REGIONS_FORMAT, "set": str(imageset.root), "tables": str(bundle_path),
-            "corrected": corrected, "classes": info.classes, "canonical": info.canonical, "frames": frames_out})
+            "corrected": corrected, "noise_filter": noise, "classes": info.classes, "canonical": info.canonical,
+            "frames": frames_out})
     return {"out": str(out), "frames": len(frames_out), "classes": info.classes, "corrected": corrected,
+            "noise_filter": noise, "runs": sum(f["runs"] for f in frames_out),
             "regions": total_regions, "overflow_frames": overflow_frames,
             "table_shape": list(info.resolution), "memory_bytes": memory_bytes(seg)}
 

@@ -5,6 +5,7 @@
 #include <nanobind/stl/vector.h>
 
 #include <algorithm>
+#include <ctime>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -24,9 +25,11 @@ using Frames = nb::ndarray<const std::uint8_t, nb::ndim<4>, nb::c_contig, nb::de
 class PySegmenter {
  public:
   PySegmenter(int width, int height, int max_runs, int max_regions, const std::vector<int>& min_area,
-              const std::vector<float>& merge_density, bool regions_for_class0, int merge_max_regions)
+              const std::vector<float>& merge_density, bool regions_for_class0, int merge_max_regions,
+              const std::string& run_scan, bool noise_filter, int noise_max_run, int noise_min_burst,
+              int noise_max_gap)
       : seg_(make_params(width, height, max_runs, max_regions, min_area, merge_density, regions_for_class0,
-                         merge_max_regions)) {}
+                         merge_max_regions, run_scan, {noise_filter, noise_max_run, noise_min_burst, noise_max_gap})) {}
 
   void set_table(const Cells& cells) {
     const auto s = table_.set(cells.data(), static_cast<int>(cells.shape(0)), static_cast<int>(cells.shape(1)),
@@ -99,6 +102,34 @@ class PySegmenter {
       total += seg_.num_regions();
     }
     return total;
+  }
+
+  // Per-step cost on these frames: CPU microseconds a frame of process_until(step) for each step,
+  // cumulative (classify, runs, connect, regions, lists, merge); the best of `repeats` passes of
+  // `passes` rounds each. Differences of neighbours are each step's share.
+  std::vector<double> profile(const Frames& frames, int passes, int repeats) {
+    const std::size_t n = frames.shape(0), per = frames.shape(1) * frames.shape(2) * frames.shape(3);
+    if (frames.shape(3) != 3 || n == 0) throw std::invalid_argument("frames must be N x H x W x 3, N >= 1");
+    std::vector<double> out;
+    for (int step = 0; step <= static_cast<int>(cmdash::SegStep::Merge); ++step) {
+      double best = 1e300;
+      for (int rep = 0; rep < std::max(1, repeats); ++rep) {
+        const auto t0 = std::clock();
+        for (int k = 0; k < std::max(1, passes); ++k)
+          for (std::size_t i = 0; i < n; ++i) {
+            const auto view = cmdash::make_view(frames.data() + i * per, static_cast<int>(frames.shape(2)),
+                                                static_cast<int>(frames.shape(1)), 3);
+            const auto s = seg_.process_until(view, table_, corr_.loaded() ? &corr_ : nullptr,
+                                              static_cast<cmdash::SegStep>(step));
+            if (s != cmdash::SegStatus::Ok) throw std::invalid_argument(cmdash::seg_status_name(s));
+          }
+        const double us = static_cast<double>(std::clock() - t0) / CLOCKS_PER_SEC * 1e6 /
+                          (static_cast<double>(n) * std::max(1, passes));
+        best = std::min(best, us);
+      }
+      out.push_back(best);
+    }
+    return out;
   }
 
   int process_class_map(const Plane& map) {
@@ -186,7 +217,8 @@ class PySegmenter {
  private:
   static cmdash::SegmenterParams make_params(int width, int height, int max_runs, int max_regions,
                                              const std::vector<int>& min_area, const std::vector<float>& merge_density,
-                                             bool regions_for_class0, int merge_max_regions) {
+                                             bool regions_for_class0, int merge_max_regions,
+                                             const std::string& run_scan, cmdash::NoiseFilter noise) {
     if (width < 1 || height < 1 || width > 65535 || height > 65535)
       throw std::invalid_argument("image size must be 1..65535 in each direction");
     if (max_runs < 0 || max_regions < 0) throw std::invalid_argument("capacities must be >= 0 (0: default)");
@@ -201,6 +233,17 @@ class PySegmenter {
     for (std::size_t c = 0; c < merge_density.size(); ++c) p.merge_density[c] = merge_density[c];
     p.regions_for_class0 = regions_for_class0;
     p.merge_max_regions = merge_max_regions;
+    if (run_scan == "vector")
+      p.run_scan = cmdash::RunScan::Vector;
+    else if (run_scan == "word")
+      p.run_scan = cmdash::RunScan::Word;
+    else if (run_scan == "scalar")
+      p.run_scan = cmdash::RunScan::Scalar;
+    else
+      throw std::invalid_argument("run_scan must be 'vector', 'word' or 'scalar'");
+    if (noise.max_run < 0 || noise.min_burst < 1 || noise.max_gap < 0)
+      throw std::invalid_argument("noise filter: max_run and max_gap must be >= 0, min_burst >= 1");
+    p.noise = noise;
     return p;
   }
 
@@ -215,10 +258,13 @@ void bind_segmentation(nb::module_& m) {
   nb::class_<PySegmenter>(m, "Segmenter",
                           "CMVision-style segmentation (firmware_core/include/cmdash/segmentation.h): colour table "
                           "(+ optional correction) -> class map -> runs -> regions. Buffers are sized once here.")
-      .def(nb::init<int, int, int, int, const std::vector<int>&, const std::vector<float>&, bool, int>(),
+      .def(nb::init<int, int, int, int, const std::vector<int>&, const std::vector<float>&, bool, int,
+                    const std::string&, bool, int, int, int>(),
            nb::arg("width") = 208, nb::arg("height") = 160, nb::arg("max_runs") = 0, nb::arg("max_regions") = 0,
            nb::arg("min_area") = std::vector<int>{}, nb::arg("merge_density") = std::vector<float>{},
-           nb::arg("regions_for_class0") = false, nb::arg("merge_max_regions") = 64)
+           nb::arg("regions_for_class0") = false, nb::arg("merge_max_regions") = 64, nb::arg("run_scan") = "vector",
+           nb::arg("noise_filter") = false, nb::arg("noise_max_run") = 4, nb::arg("noise_min_burst") = 4,
+           nb::arg("noise_max_gap") = 4)
       .def("set_table", &PySegmenter::set_table, nb::arg("cells"),
            "Copy a (NY, NU, NV) uint8 [y][u][v] class table in (powers of two in 1..256).")
       .def("load_table", &PySegmenter::load_table, nb::arg("buffer"),
@@ -236,6 +282,9 @@ void bind_segmentation(nb::module_& m) {
            "Segment one H x W x 3 Y, U, V frame; returns the number of regions.")
       .def("process_many", &PySegmenter::process_many, nb::arg("frames"),
            "Segment each frame of an (N, H, W, 3) array; returns the total number of regions.")
+      .def("profile", &PySegmenter::profile, nb::arg("frames"), nb::arg("passes") = 20, nb::arg("repeats") = 5,
+           "CPU us a frame of each cumulative step prefix (classify, runs, connect, regions, lists, merge) on "
+           "(N, H, W, 3) frames: the best of `repeats` timings of `passes` rounds.")
       .def("process_class_map", &PySegmenter::process_class_map, nb::arg("class_map"),
            "Runs and regions from an existing H x W class map.")
       .def("class_map", &PySegmenter::class_map, "The last frame's class map (a copy), H x W uint8.")
@@ -249,6 +298,7 @@ void bind_segmentation(nb::module_& m) {
       .def_prop_ro("runs_dropped", [](const PySegmenter& s) { return s.seg().runs_dropped(); })
       .def_prop_ro("regions_dropped", [](const PySegmenter& s) { return s.seg().regions_dropped(); })
       .def_prop_ro("max_runs", [](const PySegmenter& s) { return s.seg().params().max_runs; })
+      .def_prop_ro("noise_filter", [](const PySegmenter& s) { return s.seg().params().noise.enabled; })
       .def_prop_ro("max_regions", [](const PySegmenter& s) { return s.seg().params().max_regions; })
       .def_prop_ro("segmenter_bytes", [](const PySegmenter& s) { return s.seg().memory_bytes(); })
       .def_prop_ro("table_bytes", [](const PySegmenter& s) { return s.table().memory_bytes(); })

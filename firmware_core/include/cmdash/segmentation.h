@@ -4,7 +4,11 @@
 //   2. run-length encode each row of the class map;
 //   3. merge 4-connected runs of the same class into regions (union-find over runs);
 //   4. region statistics (class, area, inclusive bounding box, centroid), per-class lists sorted
-//      by area with small regions left out by a per-class minimum, and optional density merging.
+//      by area with small regions left out by a per-class minimum, and optional density merging of
+//      the listed regions (CMVision's order: minimum area, sort, then merge).
+// Step 2 finds a row's class changes many pixels at a time (RunScan), can drop speckle and bridge
+// narrow gaps (NoiseFilter, after Tekkotsu's run encoder), and connects each finished row to the
+// one above while both are hot in the cache.
 //
 // All buffers are sized once by the Segmenter's constructor; process() allocates nothing. When a
 // frame has more runs or regions than the capacities, the excess is dropped and counted
@@ -50,6 +54,29 @@ struct Region {
   std::int64_t sum_x = 0, sum_y = 0;  // sums of u and v over its pixels (centroid = sum / area)
 };
 
+// How run boundaries are found. Every choice gives byte-identical runs (tested); they differ only
+// in speed. Vector: 16 pixels a compare with SSE2 where the compiler targets it, else Word;
+// Word: 8 pixels a compare in a 64-bit integer (little-endian hosts, else Scalar); Scalar: one.
+enum class RunScan { Vector = 0, Word, Scalar };
+
+// A noise filter of the kind Tekkotsu's CMVision run encoder has, applied to each row's runs before
+// they are connected (docs/colortable.md):
+//   1. a burst of at least `min_burst` consecutive runs each at most `max_run` pixels long (any
+//      class, background included) is speckle: its runs become class 0;
+//   2. a class-0 gap of at most `max_gap` pixels between two runs of the same class is bridged:
+//      the three become one run of that class.
+// The class map is rewritten to match (the runs still reconstruct it). Off by default.
+struct NoiseFilter {
+  bool enabled = false;
+  int max_run = 4;    // pixels: a run this short or shorter is "tiny" (Tekkotsu: 4)
+  int min_burst = 4;  // tiny runs in a row that make a burst (Tekkotsu: 4)
+  int max_gap = 4;    // pixels: the widest background gap bridged (Tekkotsu: 4)
+};
+
+// process_until() stops after this step (benchmarks time each step as the difference of two
+// prefixes); process() runs them all.
+enum class SegStep { Classify = 0, Runs, Connect, Regions, Lists, Merge };
+
 struct SegmenterParams {
   int width = 208;
   int height = 160;
@@ -61,10 +88,13 @@ struct SegmenterParams {
   // area of their joint bounding box exceeds merge_density[c] (a Tekkotsu .col merge threshold;
   // CMVision disables merging at >= 1). 0 (the default) disables it.
   std::array<float, kMaxClasses> merge_density{};
-  // Merging compares pairs among the largest merge_max_regions regions of a class (bounded work).
+  // Merging compares pairs among the largest merge_max_regions listed regions of a class (bounded
+  // work); only regions of at least min_area[c] take part, as in CMVision.
   int merge_max_regions = 64;
   // Class 0 means "no class"; its runs are always encoded, its regions only when this is set.
   bool regions_for_class0 = false;
+  RunScan run_scan = RunScan::Vector;
+  NoiseFilter noise;
 
   SegmenterParams() { min_area.fill(1); }
 };
@@ -91,8 +121,14 @@ class Segmenter {
   // The same from an existing class map (channels = 1, class index per pixel): steps 2 to 4.
   SegStatus process_class_map(const ImageView& class_map);
 
+  // process() stopped after step `last` (for measuring each step; the later outputs are empty or
+  // stale): Classify leaves only the class map, Runs the unconnected runs, Connect the union-find
+  // forest (Run::region holds parents), Regions the region table without lists, Lists the sorted
+  // per-class lists without density merging.
+  SegStatus process_until(const ImageView& yuv, const ColorTable& table, const ColorCorrection* corr, SegStep last);
+
   // The class map of the last frame: width x height, one byte per pixel, owned by the Segmenter.
-  ImageView class_map() const { return make_view(map_.data(), params_.width, params_.height, 1); }
+  ImageView class_map() const { return make_view(map_.data() + kMapFront, params_.width, params_.height, 1); }
 
   const Run* runs() const { return runs_.data(); }
   int num_runs() const { return num_runs_; }
@@ -119,12 +155,22 @@ class Segmenter {
   std::size_t memory_bytes() const;
 
  private:
+  // The class map's buffer has slack before and after the pixels: run scans read 16 bytes at a
+  // time, from one byte before a row's start.
+  static constexpr std::size_t kMapFront = 16, kMapBack = 32;
+  std::uint8_t* map() { return map_.data() + kMapFront; }
+
   void clear_outputs();
-  void encode_runs();
-  void connect_runs();
+  SegStatus check_inputs(const ImageView& yuv, const ColorTable& table, const ColorCorrection* corr) const;
+  void run_steps(SegStep last);
+  void encode_runs(bool connect);
+  void filter_row_noise(int begin, int& end, int v);
+  void connect_rows(int a, int a_end, int b, int b_end);
   void extract_regions();
   void build_lists();
   void merge_by_density();
+  bool merge_class(int c, float density);
+  void sort_class_list(int c);
   void sort_order(int m);
   int find_root(int i);
 
@@ -133,6 +179,7 @@ class Segmenter {
   std::vector<Run> runs_;
   std::vector<std::int32_t> parent_;  // union-find over runs
   std::vector<int> row_start_;        // height + 1
+  std::vector<std::uint16_t> bounds_;  // one row's class changes, a bit per pixel (RunScan)
   std::vector<Region> regions_;
   std::vector<int> order_, order_tmp_;          // region indices being sorted (radix sort)
   std::vector<std::uint32_t> key_, key_tmp_;    // their sort keys: class, then area descending
