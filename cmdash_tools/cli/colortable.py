@@ -180,10 +180,12 @@ def segment_cmd(tables_path, imageset, out, no_correction, min_area, no_merge, n
 @click.option("--tables", "base", type=click.Path(), default=None, help="Bundle to add the table to.")
 @click.option("--resolution", default="32x64x64", show_default=True, callback=_resolution,
               help="Cells for a CMVision colors.txt (a .tm keeps its own).")
+@click.option("--noise-filter", is_flag=True,
+              help="Store the segmenter's noise filter as on in the bundle (Tekkotsu's encoder does it).")
 @force_option
 @json_option
 @run_command
-def import_cmd(file, colors, out, base, resolution, force, as_json):
+def import_cmd(file, colors, out, base, resolution, noise_filter, force, as_json):
     """Import a Tekkotsu .tm (+ .col, exact) or a CMVision colors.txt (boxes) as the bundle's colortable."""
     from ..colortable.convert import import_file
     from ..colortable.onboard import TABLE_NAME
@@ -194,6 +196,10 @@ def import_cmd(file, colors, out, base, resolution, force, as_json):
     if not same:
         check_output(out, force)
     cells, meta, warnings = import_file(file, colors, resolution)
+    if noise_filter:
+        from ..colortable.onboard import NOISE_DEFAULTS
+
+        meta["noise_filter"] = {**meta.get("noise_filter", NOISE_DEFAULTS), "enabled": True}
     for wmsg in warnings:
         log(f"warning: {wmsg}")
     w = BundleWriter(load_bundle(base) if base else None)
