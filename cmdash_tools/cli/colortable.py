@@ -157,19 +157,24 @@ def _write_boxes(res, classes, canonical, path: Path) -> None:
 @click.option("--min-area", type=click.IntRange(min=0), default=None,
               help="Minimum region area for every class (default: the table's).")
 @click.option("--no-merge", is_flag=True, help="Disable density merging of regions.")
+@click.option("--noise-filter/--no-noise-filter", "noise_filter", default=None,
+              help="Drop bursts of tiny runs and bridge narrow gaps (Tekkotsu's encoder; parameters from the "
+                   "bundle's colortable entry). Default: as the bundle says (off unless it turns it on).")
 @workers_option
 @force_option
 @json_option
 @run_command
-def segment_cmd(tables_path, imageset, out, no_correction, min_area, no_merge, workers, dask, force, as_json):
+def segment_cmd(tables_path, imageset, out, no_correction, min_area, no_merge, noise_filter, workers, dask, force,
+                as_json):
     """Run the onboard colour segmentation over a set: class masks and regions.json."""
     from ..colortable.segment import segment_set
 
     s = segment_set(tables_path, imageset, out, force=force, use_correction=not no_correction, min_area=min_area,
                     use_merge=not no_merge, progress=lambda it: progress(it, "segmenting"), workers=workers,
-                    dask=dask)
-    emit(s, as_json, [f"segmented {s['frames']} frame(s){' (corrected)' if s['corrected'] else ''} -> {out}: "
-                      f"{s['regions']} regions, {s['overflow_frames']} frame(s) with overflow; "
+                    dask=dask, noise_filter=noise_filter)
+    emit(s, as_json, [f"segmented {s['frames']} frame(s){' (corrected)' if s['corrected'] else ''}"
+                      f"{' (noise filter)' if s['noise_filter']['enabled'] else ''} -> {out}: "
+                      f"{s['runs']} runs, {s['regions']} regions, {s['overflow_frames']} frame(s) with overflow; "
                       f"onboard memory {s['memory_bytes']['total']} B"])
 
 
@@ -180,11 +185,13 @@ def segment_cmd(tables_path, imageset, out, no_correction, min_area, no_merge, w
 @click.option("--tables", "base", type=click.Path(), default=None, help="Bundle to add the table to.")
 @click.option("--resolution", default="32x64x64", show_default=True, callback=_resolution,
               help="Cells for a CMVision colors.txt (a .tm keeps its own).")
+@click.option("--noise-filter", is_flag=True,
+              help="Store the segmenter's noise filter as on in the bundle (Tekkotsu's encoder does it).")
 @force_option
 @json_option
 @writes_tables
 @run_command
-def import_cmd(file, colors, out, base, resolution, force, as_json):
+def import_cmd(file, colors, out, base, resolution, noise_filter, force, as_json):
     """Import a Tekkotsu .tm (+ .col, exact) or a CMVision colors.txt (boxes) as the bundle's colortable."""
     from ..colortable.convert import import_file
     from ..colortable.onboard import TABLE_NAME
@@ -195,6 +202,10 @@ def import_cmd(file, colors, out, base, resolution, force, as_json):
     if not same:
         check_output(out, force)
     cells, meta, warnings = import_file(file, colors, resolution)
+    if noise_filter:
+        from ..colortable.onboard import NOISE_DEFAULTS
+
+        meta["noise_filter"] = {**meta.get("noise_filter", NOISE_DEFAULTS), "enabled": True}
     for wmsg in warnings:
         log(f"warning: {wmsg}")
     w = BundleWriter(load_bundle(base) if base else None)

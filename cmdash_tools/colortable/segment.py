@@ -25,14 +25,17 @@ REGIONS_FORMAT = "cmdash-regions/1"
 
 
 def segmenter_for(bundle_path, width: int, height: int, use_correction: bool = True,
-                  min_area: int | None = None, use_merge: bool = True, frames_source=None):
-    """(Segmenter, ColorTableInfo, corrected?) for a bundle and an image size (of `frames_source`'s frames)."""
+                  min_area: int | None = None, use_merge: bool = True, frames_source=None,
+                  noise_filter: bool | None = None):
+    """(Segmenter, ColorTableInfo, corrected?) for a bundle and an image size (of `frames_source`'s frames).
+
+    `noise_filter` None: as the bundle's colortable entry says (`noise_filter.enabled`, default off)."""
     bundle = load_bundle(bundle_path)
     info = load_colortable(bundle)
     corr = correction_bytes(bundle, (width, height), frames_source) if use_correction else None
     areas = None if min_area is None else [int(min_area)] * len(info.classes)
     seg = make_segmenter(info, width, height, correction=corr, min_area=areas, use_merge=use_merge,
-                         source=bundle.root)
+                         source=bundle.root, noise_filter=noise_filter)
     return seg, info, corr is not None
 
 
@@ -49,11 +52,11 @@ def mask_preview(class_map, canonical: list[str], scale: int = 2):
     return np.concatenate([big, class_legend([canonical[c] for c in present], big.shape[1])], axis=0)
 
 
-def _segment_init(bundle_path, set_path, use_correction, min_area, use_merge):
+def _segment_init(bundle_path, set_path, use_correction, min_area, use_merge, noise_filter=None):
     """A worker's state for `segment` (cmdash_tools.parallel): the set's index, its own Segmenter."""
     imageset = load_imageset(set_path)
     seg, info, _ = segmenter_for(bundle_path, imageset.width, imageset.height, use_correction, min_area,
-                                 use_merge, frames_source=imageset.json_path)
+                                 use_merge, frames_source=imageset.json_path, noise_filter=noise_filter)
     return imageset, seg, info
 
 
@@ -66,7 +69,7 @@ def _segment_work(state, i: int) -> tuple:
 
 def segment_set(bundle_path, set_path, out, force: bool = False, use_correction: bool = True,
                 min_area: int | None = None, use_merge: bool = True, progress=None, workers: int | None = 1,
-                dask: str | None = None) -> dict:
+                dask: str | None = None, noise_filter: bool | None = None) -> dict:
     """Segment every frame of a set; write masks and regions.json into `out`; return a summary.
 
     `progress(iterable)` may return a context manager yielding the iterable (click's progress bar).
@@ -77,10 +80,11 @@ def segment_set(bundle_path, set_path, out, force: bool = False, use_correction:
     imageset = load_imageset(set_path)
     imageset.require_frames()
     seg, info, corrected = segmenter_for(bundle_path, imageset.width, imageset.height, use_correction, min_area,
-                                         use_merge, frames_source=imageset.json_path)
+                                         use_merge, frames_source=imageset.json_path, noise_filter=noise_filter)
+    noise = {**info.noise, "enabled": bool(seg.noise_filter)}
     frames_out, total_regions, overflow_frames = [], 0, 0
     results = map_frames(len(imageset), _segment_init, (str(bundle_path), str(set_path), use_correction, min_area,
-                                                        use_merge), _segment_work, workers, dask)
+                                                        use_merge, noise_filter), _segment_work, workers, dask)
     bar = progress(results) if progress else contextlib.nullcontext(results)
     with atomic_dir(out, force) as tmp, results, bar as frames_iter:
         for i, (class_map, regs, overflow, num_runs, runs_dropped, regions_dropped) in frames_iter:
@@ -95,8 +99,10 @@ def segment_set(bundle_path, set_path, out, force: bool = False, use_correction:
                                "runs_dropped": runs_dropped, "regions_dropped": regions_dropped})
         write_json(Path(tmp) / "regions.json", {
             "format": REGIONS_FORMAT, "set": str(imageset.root), "tables": str(bundle_path),
-            "corrected": corrected, "classes": info.classes, "canonical": info.canonical, "frames": frames_out})
+            "corrected": corrected, "noise_filter": noise, "classes": info.classes, "canonical": info.canonical,
+            "frames": frames_out})
     return {"out": str(out), "frames": len(frames_out), "classes": info.classes, "corrected": corrected,
+            "noise_filter": noise, "runs": sum(f["runs"] for f in frames_out),
             "regions": total_regions, "overflow_frames": overflow_frames,
             "table_shape": list(info.resolution), "memory_bytes": memory_bytes(seg)}
 
