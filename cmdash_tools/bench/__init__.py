@@ -16,7 +16,7 @@ from typing import Callable
 
 SUITES: dict[str, Callable[[], list["Case"]]] = {}
 # Modules that register suites; each one is the home of its capability's measurements.
-SUITE_MODULES = ["correction", "segmentation", "lines", "robots", "pipeline", "chroma_fit", "motion"]
+SUITE_MODULES = ["correction", "segmentation", "lines", "robots", "pipeline", "chroma_fit", "motion", "log"]
 
 
 @dataclass

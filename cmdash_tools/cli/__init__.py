@@ -4,5 +4,5 @@ from .groups import main  # noqa: F401
 
 # Each workflow module attaches its commands to the groups when imported.
 from . import (  # noqa: F401,E402
-    bench, chroma, colortable, coretools, demo, odometry, overhead_cmds, synth_scene, tables_cmds, vision,
+    bench, chroma, colortable, coretools, demo, logview, odometry, overhead_cmds, synth_scene, tables_cmds, vision,
 )

@@ -199,6 +199,16 @@ def step_overhead(out: Path, rep: Report) -> dict:
             "align_median_mm": r["align_median_mm"]}
 
 
+def step_log(out: Path, rep: Report) -> dict:
+    """Log every onboard stage over the held-out sample frames (a field set standing in for a run) to MCAP."""
+    s = _cmd(["log", "--tables", out / "tables", SAMPLES / "field_heldout", "-o", out / "run.mcap"])
+    rep.heading("Log and viewer")
+    rep.text(f"{s['frames']} frames logged with every stage ({', '.join(sorted(s['topics']))}) to run.mcap; "
+             f"view it with: cmdash view {out / 'run.mcap'}")
+    return {"headline": f"{s['frames']} frames logged to {out / 'run.mcap'}; view it: cmdash view {out / 'run.mcap'}",
+            "log": str(out / "run.mcap"), "frames": s["frames"]}
+
+
 def _png(path: Path):
     import cv2
 
@@ -211,4 +221,5 @@ def _png(path: Path):
 STEPS = [("tables", step_tables), ("color calibration", step_color), ("correction", step_correct),
          ("colour table", step_colortable), ("vision", step_vision),
          ("odometry", step_odometry),
-         ("overhead", step_overhead)]
+         ("overhead", step_overhead),
+         ("log", step_log)]

@@ -191,3 +191,27 @@ def atomic_dir(path: str | Path, force: bool = False):
             shutil.rmtree(old, ignore_errors=True)
         else:
             old.unlink()
+
+
+@contextlib.contextmanager
+def atomic_stream(path: str | Path, force: bool = False):
+    """Yield a binary file open at a temporary name beside `path`, renamed into place when the block
+    succeeds and removed otherwise (for outputs too big to hold in memory, e.g. a long run's log)."""
+    path = check_output(path, force)
+    if path.is_dir():
+        raise DataError(path, "is a folder, expected a file name for the output")
+    created = _make_parent(path)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as e:
+        _remove_created(created)
+        raise _cannot_write(path, e) from None
+    try:
+        with os.fdopen(fd, "w+b") as f:
+            yield f
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        _remove_created(created)
+        raise

@@ -18,7 +18,7 @@ from ..model.classes import CANONICAL_CLASSES
 from .atomic import atomic_dir, read_json, write_json
 
 FORMAT = "cmdash-imageset/1"
-KINDS = ("field", "uniform")
+KINDS = ("field", "uniform", "run")
 
 
 @dataclass

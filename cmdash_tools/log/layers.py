@@ -1,0 +1,226 @@
+"""The log's layers: one function per layer, from one frame's work to its messages (topic -> dict).
+
+A layer is (topics it writes with their schemas, a `make(ctx)` that returns the per-frame function
+or None). `make` returns None when the stage is not in this build or the run lacks the data (a
+field set has no odometry, a run without truth has no truth channels): that layer's channels are
+then absent, and the viewer draws only what is present. A new stage lands as one more `Layer` in
+`LAYERS` (see docs/logs.md, "Adding a layer"). Layers run in order; later ones may read what earlier
+ones left on the frame's `Work` (the class map, the percepts).
+
+Nothing here computes a per-frame algorithm: segmentation and detection run in the onboard core
+through `detect/frame.py`; this module only packs their results and the run's own data.
+"""
+
+from __future__ import annotations
+
+import base64
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import cv2
+import numpy as np
+
+from . import schemas as S
+
+FOOTPRINT_RANGE_MM = 4000.0  # the camera's footprint is drawn out to this distance (rays near the horizon go far)
+
+
+@dataclass
+class Work:
+    """One frame in flight: what the layers share. Images are H x W x 3 uint8 Y, U, V."""
+
+    k: int
+    t: float
+    yuv: np.ndarray
+    classmap: np.ndarray | None = None
+    corrected: np.ndarray | None = None
+    camera: object = None
+    percepts: dict | None = None
+    ms: dict = field(default_factory=dict)  # stage -> milliseconds
+    notes: dict = field(default_factory=dict)  # stage -> one line of debug text
+
+
+@dataclass
+class Layer:
+    name: str
+    topics: dict  # topic -> (schema name, schema)
+    make: Callable  # make(ctx) -> (fn(ctx, work) -> {topic: msg}) | None
+
+
+def stamp(t: float) -> dict:
+    ns = int(round(t * 1e9))
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def png_message(rgb: np.ndarray, t: float, frame_id: str) -> dict:
+    """A foxglove.CompressedImage (PNG, base64) of an RGB uint8 image."""
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(rgb[..., ::-1]), [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    if not ok:
+        raise RuntimeError("PNG encoding failed")
+    return {"timestamp": stamp(t), "frame_id": frame_id, "format": "png",
+            "data": base64.b64encode(buf.tobytes()).decode("ascii")}
+
+
+def _timed(w: Work, stage: str, fn, *a, **kw):
+    t0 = time.perf_counter()
+    out = fn(*a, **kw)
+    w.ms[stage] = w.ms.get(stage, 0.0) + 1000 * (time.perf_counter() - t0)
+    return out
+
+
+# --- layers on main: the frame, the images, segmentation, percepts, camera, odometry, truth, debug text
+
+def make_frame(ctx):
+    def fn(ctx, w):
+        return {"/frame": {"index": w.k, "id": ctx.set.frames[w.k].id, "t": w.t, "run": str(ctx.set.root)}}
+    return fn
+
+
+def make_image(ctx):
+    from ..evaluate.report import yuv_to_rgb
+
+    def fn(ctx, w):
+        return {"/camera/image": _timed(w, "encode", lambda: png_message(yuv_to_rgb(w.yuv), w.t, "camera"))}
+    return fn
+
+
+def make_segmentation(ctx):
+    from ..colortable.onboard import regions_of
+    from ..model.classes import CLASS_COLORS_RGB
+
+    colors = np.array([CLASS_COLORS_RGB.get(c, (255, 0, 255)) for c in ctx.src.classes]
+                      + [(255, 0, 255)] * (256 - len(ctx.src.classes)), np.uint8)
+
+    def fn(ctx, w):
+        w.classmap = _timed(w, "segment", ctx.src.classmap_of, w.yuv)
+        w.corrected = _timed(w, "segment", ctx.src.corrected_of, w.yuv)
+        seg = ctx.src.segmenter
+        n_regions = len(regions_of(seg, ctx.src.classes)) if seg is not None else 0
+        info = {"runs": int(seg.num_runs) if seg is not None else 0, "regions": n_regions,
+                "overflow": bool(seg.overflow) if seg is not None else False,
+                "classes": list(ctx.src.classes), "colors": colors[:len(ctx.src.classes)].tolist()}
+        w.notes["segment"] = f"{info['runs']} runs, {n_regions} regions" + (" (overflow)" if info["overflow"] else "")
+        img = _timed(w, "encode", lambda: png_message(colors[w.classmap], w.t, "camera"))
+        return {"/camera/segmented": img, "/vision/segmentation": info}
+    return fn
+
+
+def footprint(camera) -> list:
+    """The ground the camera sees, robot frame mm: the image border's rays where they hit the carpet,
+    capped at FOOTPRINT_RANGE_MM (a ray above the horizon is drawn to the cap along its heading)."""
+    W, H = camera.width, camera.height
+    n = 6
+    u = np.concatenate([np.linspace(0, W - 1, n), np.full(n, W - 1), np.linspace(W - 1, 0, n), np.zeros(n)])
+    v = np.concatenate([np.zeros(n), np.linspace(0, H - 1, n), np.full(n, H - 1), np.linspace(H - 1, 0, n)])
+    uv = np.column_stack([u, v])
+    g, hit = camera.ground_points(uv)
+    t = camera.T_robot_camera[:3, 3]
+    rays = camera.rays(u, v)[:, :2]
+    out = []
+    for p, h, r in zip(g, hit, rays):
+        d = p - t[:2]
+        if not h or np.hypot(*d) > FOOTPRINT_RANGE_MM:
+            nr = np.hypot(*r)
+            if nr < 1e-9:
+                continue
+            p = t[:2] + r / nr * FOOTPRINT_RANGE_MM
+        out.append([round(float(p[0]), 1), round(float(p[1]), 1)])
+    return out
+
+
+def make_camera(ctx):
+    def fn(ctx, w):
+        c = w.camera
+        return {"/camera/info": {**c.intrinsics_dict(), "T_robot_camera": np.asarray(c.T_robot_camera, float).tolist(),
+                                 "footprint": footprint(c)}}
+    return fn
+
+
+def make_percepts(ctx):
+    from ..detect.frame import detect_frame
+
+    def fn(ctx, w):
+        p = _timed(w, "detect", detect_frame, w.classmap, w.camera, ctx.src.classes, frame=w.corrected)
+        w.percepts = p
+        w.notes["detect"] = (f"{len(p['lines'])} lines, {len(p['corners'])} corners, "
+                             f"circle {'yes' if p['center_circle'] else 'no'}, {len(p.get('robots', []))} robots, "
+                             f"ball {'yes' if p.get('ball') else 'no'}")
+        return {"/vision/percepts": p}
+    return fn
+
+
+def relative(a, b) -> list:
+    """Pose b in pose a's frame: [dx, dy, dtheta] (mm, rad), dtheta wrapped to (-pi, pi]."""
+    c, s = np.cos(a[2]), np.sin(a[2])
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    dth = float(np.arctan2(np.sin(b[2] - a[2]), np.cos(b[2] - a[2])))
+    return [float(c * dx + s * dy), float(-s * dx + c * dy), dth]
+
+
+def make_odometry(ctx):
+    if not all("odometry" in f.extra for f in ctx.set.frames):
+        return None
+    prev = {}
+
+    def fn(ctx, w):
+        od = [float(x) for x in ctx.set.frames[w.k].extra["odometry"]]
+        delta = relative(prev.get("od", od), od)
+        prev["od"] = od
+        return {"/odometry": {"odometry": od, "delta": delta}}
+    return fn
+
+
+def make_truth(ctx):
+    fr = ctx.set.frames
+    if not any(f.robot_pose is not None or f.truth is not None for f in fr):
+        return None
+
+    def fn(ctx, w):
+        f = fr[w.k]
+        out = {"/truth/pose": {"pose": None if f.robot_pose is None else [float(x) for x in f.robot_pose],
+                               "events": list(f.extra.get("events", []))}}
+        if f.truth is not None:
+            out["/truth/percepts"] = f.truth
+        return out
+    return fn
+
+
+def make_debug(ctx):
+    def fn(ctx, w):
+        lines = [f"frame {w.k} ({ctx.set.frames[w.k].id}) t={w.t:.3f} s"]
+        for stage in ("segment", "detect", "encode"):
+            if stage in w.ms or stage in w.notes:
+                lines.append(f"{stage}: {w.notes.get(stage, '')}"
+                             + (f" [{w.ms[stage]:.2f} ms]" if stage in w.ms else ""))
+        return {"/debug/text": {"lines": lines}}
+    return fn
+
+
+# --- layers from stages on other branches: present when their stage is in this build
+
+def make_localization(ctx):
+    """The localization's estimate and samples (issue 16's stage), when this build has it."""
+    return None  # wired when the localization binding lands: see docs/logs.md, "Adding a layer"
+
+
+def make_world(ctx):
+    """The world model's ball hypotheses, opponents and teammates (issue 17's stage), when present."""
+    return None
+
+
+LAYERS = [
+    Layer("frame", {"/frame": ("cmdash.Frame", S.FRAME)}, make_frame),
+    Layer("image", {"/camera/image": ("foxglove.CompressedImage", S.COMPRESSED_IMAGE)}, make_image),
+    Layer("segmentation", {"/camera/segmented": ("foxglove.CompressedImage", S.COMPRESSED_IMAGE),
+                           "/vision/segmentation": ("cmdash.Segmentation", S.SEGMENTATION)}, make_segmentation),
+    Layer("camera", {"/camera/info": ("cmdash.Camera", S.CAMERA)}, make_camera),
+    Layer("percepts", {"/vision/percepts": ("cmdash.Percepts", S.PERCEPTS)}, make_percepts),
+    Layer("odometry", {"/odometry": ("cmdash.Odometry", S.ODOMETRY)}, make_odometry),
+    Layer("localization", {"/localization/estimate": ("cmdash.PoseEstimate", S.POSE_ESTIMATE),
+                           "/localization/samples": ("cmdash.PoseSamples", S.SAMPLES)}, make_localization),
+    Layer("world", {"/world": ("cmdash.World", S.WORLD)}, make_world),
+    Layer("truth", {"/truth/pose": ("cmdash.TruthPose", S.TRUTH_POSE),
+                    "/truth/percepts": ("cmdash.Percepts", S.PERCEPTS)}, make_truth),
+    Layer("debug", {"/debug/text": ("cmdash.DebugText", S.DEBUG_TEXT)}, make_debug),
+]

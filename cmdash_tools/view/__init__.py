@@ -1,0 +1,1 @@
+"""The browser viewer of logs: a local server (server.py) and a static page (static/)."""
