@@ -100,6 +100,7 @@ function robotMarker(g, pose, color, width = 2) {  // a circle with a heading ti
   const [u, v, s] = fieldToCanvas(pose[0], pose[1]);
   const r = Math.max(5, 90 * s);
   circle(g, [u, v], r, color, false, width);
+  circle(g, [u, v], 3, color, true);  // a solid centre: the drawn position, pixel-exact for readers
   line(g, [u, v], [u + 2 * r * Math.cos(pose[2]), v - 2 * r * Math.sin(pose[2])], color, width);
   return [u, v];
 }
