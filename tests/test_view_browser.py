@@ -55,13 +55,18 @@ def _pixel(page, canvas: str, uv) -> list:
                          f".getImageData(Math.round(u), Math.round(v), 1, 1).data)", list(uv))
 
 
-def _canvas(page, canvas: str) -> bytes:
-    return bytes(page.evaluate(f"() => {{ const c = document.getElementById('{canvas}'); "
-                               f"return Array.from(c.getContext('2d').getImageData(0, 0, c.width, c.height).data); }}"))
+def _snapshot(page, canvas: str) -> None:
+    """Keep the canvas's pixels in the page (window._snap) for _changed."""
+    page.evaluate(f"() => {{ const c = document.getElementById('{canvas}'); "
+                  f"window._snap = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; }}")
 
 
-def _changed(a: bytes, b: bytes) -> int:
-    return sum(1 for i in range(0, len(a), 4) if a[i:i + 3] != b[i:i + 3])
+def _changed(page, canvas: str) -> int:
+    """How many of the canvas's pixels differ (in R, G or B) from the last _snapshot."""
+    return page.evaluate(f"() => {{ const c = document.getElementById('{canvas}'); "
+                         f"const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data, s = window._snap; "
+                         f"let n = 0; for (let i = 0; i < d.length; i += 4) "
+                         f"if (d[i] !== s[i] || d[i + 1] !== s[i + 1] || d[i + 2] !== s[i + 2]) n++; return n; }}")
 
 
 def _layer(page, name: str, on: bool) -> None:
@@ -106,12 +111,11 @@ def test_step_toggle_and_play_in_chromium(logged, browser, tmp_path):  # noqa: F
         assert _pixel(page, "field", drawn["truth_px"])[:3] == [0, 255, 0]
 
         # Hiding a layer changes pixels where it was drawn, and only then.
-        before = _canvas(page, "img-raw")
+        _snapshot(page, "img-raw")
         _layer(page, "percepts", False)
-        hidden = _canvas(page, "img-raw")
-        assert _changed(before, hidden) > 20
+        assert _changed(page, "img-raw") > 20
         _layer(page, "percepts", True)
-        assert _canvas(page, "img-raw") == before
+        assert _changed(page, "img-raw") == 0
         _layer(page, "truth", False)
         assert _pixel(page, "field", drawn["truth_px"])[:3] != [0, 255, 0]
         assert "truth" not in page.evaluate("window.cmdashView.drawn")
