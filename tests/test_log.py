@@ -111,27 +111,48 @@ def test_percepts_are_the_onboard_detectors(logged, tmp_path):
     assert sum(len(g["lines"]) for g in got) > 0
 
 
-def test_images_decode_to_the_frames(logged):
+def _decode(msg):
     import base64
 
     import cv2
     import numpy as np
 
+    bgr = cv2.imdecode(np.frombuffer(base64.b64decode(msg["data"]), np.uint8), cv2.IMREAD_COLOR)
+    return bgr[..., ::-1].astype(int)
+
+
+@pytest.mark.parametrize("fmt", ["jpeg", "png"])
+def test_images_decode_to_the_frames(logged, tmp_path, fmt):
+    """/camera/image is the frame as seen (JPEG by default, within its quantisation; PNG exactly);
+    /camera/segmented is the onboard class map in the log's class colours, exactly."""
+    import numpy as np
+
     from cmdash_tools.evaluate.report import yuv_to_rgb
     from cmdash_tools.io.imageset import load_imageset
+    from cmdash_tools.log.record import Pixels
 
-    _, run, _, out, _ = logged
+    _, run, t, out, _ = logged
+    if fmt == "png":
+        out = tmp_path / "png.mcap"
+        assert run_cli(["log", "--tables", t, run, "-o", out, "--images", "png"]).exit_code == 0
     frames, _ = read_all(out)
     im = load_imageset(run)
+    px = Pixels(t, im.width, im.height, im.json_path)
     for k, lt in enumerate(sorted(frames)):
         msg = frames[lt]["/camera/image"]
-        assert msg["format"] == "png"
+        assert msg["format"] == fmt
         assert msg["timestamp"]["sec"] * 10**9 + msg["timestamp"]["nsec"] == lt
-        bgr = cv2.imdecode(np.frombuffer(base64.b64decode(msg["data"]), np.uint8), cv2.IMREAD_COLOR)
-        assert np.array_equal(bgr[..., ::-1], yuv_to_rgb(im.read_image(k)))
+        want = yuv_to_rgb(im.read_image(k)).astype(int)
+        if fmt == "png":
+            assert np.array_equal(_decode(msg), want)
+        else:  # quality 90 on frames with pixel noise: a few levels; another frame is far off
+            assert np.abs(_decode(msg) - want).mean() < 6.0
+            other = yuv_to_rgb(im.read_image((k + 1) % len(im))).astype(int)
+            assert np.abs(_decode(msg) - other).mean() > 3 * np.abs(_decode(msg) - want).mean()
         seg = frames[lt]["/camera/segmented"]
-        sg = cv2.imdecode(np.frombuffer(base64.b64decode(seg["data"]), np.uint8), cv2.IMREAD_COLOR)
-        assert sg.shape == (im.height, im.width, 3)
+        assert seg["format"] == "png"
+        colors = np.array(frames[lt]["/vision/segmentation"]["colors"])
+        assert np.array_equal(_decode(seg), colors[px.classmap_of(im.read_image(k))])
 
 
 def test_reader_reads_frames_by_index(logged):

@@ -32,6 +32,8 @@ def _serve_until(server, seconds: float | None) -> None:
               help="Output log: LOG.mcap (or LOG.rrd with --to rerun).")
 @click.option("--to", "to", type=click.Choice(["mcap", "rerun"]), default="mcap", show_default=True,
               help="mcap: the log itself; rerun: a Rerun recording (.rrd) of the same layers (needs rerun-sdk).")
+@click.option("--images", "images", type=click.Choice(["jpeg", "png"]), default="jpeg", show_default=True,
+              help="Encoding of the frame as seen (/camera/image): jpeg (quality 90) or png (lossless, ~9x bigger).")
 @click.option("--serve", "serve", type=click.IntRange(0, 65535), default=None, metavar="PORT",
               help="Also stream every frame live on 127.0.0.1:PORT (0: any free port) for `cmdash view`'s page.")
 @click.option("--pace", is_flag=True, help="With --serve: send frames at the run's own rate, as a robot would.")
@@ -40,7 +42,7 @@ def _serve_until(server, seconds: float | None) -> None:
 @force_option
 @json_option
 @run_command
-def log_cmd(run, tables, out, to, serve, pace, linger, force, as_json):
+def log_cmd(run, tables, out, to, images, serve, pace, linger, force, as_json):
     """Run the onboard pipeline over RUN and record every stage, frame by frame, to an MCAP log.
 
     Channels (docs/logs.md): the frame as seen and as segmented (foxglove.CompressedImage), the
@@ -69,9 +71,9 @@ def log_cmd(run, tables, out, to, serve, pace, linger, force, as_json):
     try:
         if to == "mcap":
             with atomic_stream(out, force) as f:
-                summary = record(run, tables, f, sink=sink, progress=bar, pace=pace)
+                summary = record(run, tables, f, sink=sink, progress=bar, pace=pace, image_format=images)
         else:
-            summary = _record_rerun(run, tables, out, force, sink, bar, pace)
+            summary = _record_rerun(run, tables, out, force, sink, bar, pace, images)
     finally:
         if sink is not None:
             sink.finish()
@@ -90,7 +92,7 @@ def log_cmd(run, tables, out, to, serve, pace, linger, force, as_json):
         server.stop()
 
 
-def _record_rerun(run, tables, out, force, sink, bar, pace) -> dict:
+def _record_rerun(run, tables, out, force, sink, bar, pace, images) -> dict:
     import tempfile
 
     from ..io.atomic import atomic_stream
@@ -100,7 +102,7 @@ def _record_rerun(run, tables, out, force, sink, bar, pace) -> dict:
     with tempfile.TemporaryDirectory(prefix="cmdash-log-") as tmp:
         mcap = Path(tmp) / "log.mcap"
         with open(mcap, "wb") as f:
-            summary = record(run, tables, f, sink=sink, progress=bar, pace=pace)
+            summary = record(run, tables, f, sink=sink, progress=bar, pace=pace, image_format=images)
         with atomic_stream(out, force) as f:
             f.close()
             export_rerun(mcap, f.name)

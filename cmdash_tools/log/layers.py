@@ -23,6 +23,7 @@ import numpy as np
 
 from . import schemas as S
 
+JPEG_QUALITY = 90
 FOOTPRINT_RANGE_MM = 4000.0  # the camera's footprint is drawn out to this distance (rays near the horizon go far)
 
 
@@ -53,12 +54,17 @@ def stamp(t: float) -> dict:
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 
-def png_message(rgb: np.ndarray, t: float, frame_id: str) -> dict:
-    """A foxglove.CompressedImage (PNG, base64) of an RGB uint8 image."""
-    ok, buf = cv2.imencode(".png", np.ascontiguousarray(rgb[..., ::-1]), [cv2.IMWRITE_PNG_COMPRESSION, 1])
+def image_message(rgb: np.ndarray, t: float, frame_id: str, fmt: str = "png") -> dict:
+    """A foxglove.CompressedImage (base64) of an RGB uint8 image: "png" (lossless) or "jpeg" (quality
+    JPEG_QUALITY, about 9x smaller and 20x faster to encode on the noisy 208x160 frames)."""
+    bgr = np.ascontiguousarray(rgb[..., ::-1])
+    if fmt == "jpeg":
+        ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+    else:
+        ok, buf = cv2.imencode(".png", bgr, [cv2.IMWRITE_PNG_COMPRESSION, 1])
     if not ok:
-        raise RuntimeError("PNG encoding failed")
-    return {"timestamp": stamp(t), "frame_id": frame_id, "format": "png",
+        raise RuntimeError(f"{fmt} encoding failed")
+    return {"timestamp": stamp(t), "frame_id": frame_id, "format": fmt,
             "data": base64.b64encode(buf.tobytes()).decode("ascii")}
 
 
@@ -81,7 +87,7 @@ def make_image(ctx):
     from ..evaluate.report import yuv_to_rgb
 
     def fn(ctx, w):
-        return {"/camera/image": _timed(w, "encode", lambda: png_message(yuv_to_rgb(w.yuv), w.t, "camera"))}
+        return {"/camera/image": _timed(w, "encode", image_message, yuv_to_rgb(w.yuv), w.t, "camera", ctx.image_format)}
     return fn
 
 
@@ -101,7 +107,7 @@ def make_segmentation(ctx):
                 "overflow": bool(seg.overflow) if seg is not None else False,
                 "classes": list(ctx.src.classes), "colors": colors[:len(ctx.src.classes)].tolist()}
         w.notes["segment"] = f"{info['runs']} runs, {n_regions} regions" + (" (overflow)" if info["overflow"] else "")
-        img = _timed(w, "encode", lambda: png_message(colors[w.classmap], w.t, "camera"))
+        img = _timed(w, "encode", image_message, colors[w.classmap], w.t, "camera", "png")  # classes: lossless
         return {"/camera/segmented": img, "/vision/segmentation": info}
     return fn
 
@@ -113,20 +119,15 @@ def footprint(camera) -> list:
     n = 6
     u = np.concatenate([np.linspace(0, W - 1, n), np.full(n, W - 1), np.linspace(W - 1, 0, n), np.zeros(n)])
     v = np.concatenate([np.zeros(n), np.linspace(0, H - 1, n), np.full(n, H - 1), np.linspace(H - 1, 0, n)])
-    uv = np.column_stack([u, v])
-    g, hit = camera.ground_points(uv)
-    t = camera.T_robot_camera[:3, 3]
+    g, hit = camera.ground_points(np.column_stack([u, v]))
+    t = camera.T_robot_camera[:2, 3]
     rays = camera.rays(u, v)[:, :2]
-    out = []
-    for p, h, r in zip(g, hit, rays):
-        d = p - t[:2]
-        if not h or np.hypot(*d) > FOOTPRINT_RANGE_MM:
-            nr = np.hypot(*r)
-            if nr < 1e-9:
-                continue
-            p = t[:2] + r / nr * FOOTPRINT_RANGE_MM
-        out.append([round(float(p[0]), 1), round(float(p[1]), 1)])
-    return out
+    far = ~hit | (np.hypot(g[:, 0] - t[0], g[:, 1] - t[1]) > FOOTPRINT_RANGE_MM)
+    norm = np.hypot(rays[:, 0], rays[:, 1])
+    keep = ~far | (norm > 1e-9)
+    capped = t + rays / np.maximum(norm, 1e-9)[:, None] * FOOTPRINT_RANGE_MM
+    p = np.where(far[:, None], capped, g)[keep]
+    return np.round(p, 1).tolist()
 
 
 def make_camera(ctx):

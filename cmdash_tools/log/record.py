@@ -52,10 +52,11 @@ class Pixels:
 class Context:
     """What the layers read for a whole run: the set, its frame times, the onboard frame source."""
 
-    def __init__(self, imageset: ImageSet, src: Pixels):
+    def __init__(self, imageset: ImageSet, src: Pixels, image_format: str = "jpeg"):
         self.set = imageset
         self.src = src
         self.times = frame_times(imageset)
+        self.image_format = image_format  # of /camera/image: "jpeg" or "png" (/camera/segmented is always png)
 
 
 def frame_times(imageset: ImageSet) -> list[float]:
@@ -115,10 +116,10 @@ class Recorder:
         return out
 
 
-def open_run(run_path, tables) -> Context:
+def open_run(run_path, tables, image_format: str = "jpeg") -> Context:
     imageset = load_imageset(run_path)
     check_run(imageset)
-    return Context(imageset, Pixels(tables, imageset.width, imageset.height, imageset.json_path))
+    return Context(imageset, Pixels(tables, imageset.width, imageset.height, imageset.json_path), image_format)
 
 
 def log_meta(ctx: Context, tables) -> dict:
@@ -126,18 +127,19 @@ def log_meta(ctx: Context, tables) -> dict:
 
     im = ctx.set
     return {"run": str(im.root), "tables": str(tables), "kind": im.kind, "frames": len(im),
-            "camera": im.camera_dict, "classes": ctx.src.classes, "robot": im.meta.get("robot"),
+            "camera": im.camera_dict, "classes": ctx.src.classes, "image_format": ctx.image_format, "robot": im.meta.get("robot"),
             "field": str(CALIB_DATA / "field_2005.json")}
 
 
-def record(run_path, tables, stream, sink=None, progress=None, pace: bool = False) -> dict:
+def record(run_path, tables, stream, sink=None, progress=None, pace: bool = False, image_format: str = "jpeg") -> dict:
     """Log every frame of the run at `run_path` into `stream` (an open binary file); returns a summary.
 
     `sink(k, t_ns, messages)`, when given, receives each frame's messages as they are written (the
     live stream). `pace`: wait between frames as the run's times say (a robot on the wireless).
     `progress(iterable)` may return a context manager yielding the iterable (click's progress bar).
+    `image_format`: /camera/image as "jpeg" (quality 90) or "png" (lossless, ~9x bigger, slower).
     """
-    ctx = open_run(run_path, tables)
+    ctx = open_run(run_path, tables, image_format)
     rec = Recorder(ctx)
     writer = LogWriter(stream, meta=log_meta(ctx, tables))
     if sink is not None and hasattr(sink, "start"):

@@ -117,16 +117,15 @@ def export_rerun(log_path, out_path) -> dict:
                 tp = m.get("/truth/pose", {}).get("pose")
                 anchor = {"odometry": m["/odometry"]["odometry"], "pose": tp or [0.0, 0.0, 0.0]}
             _frame(rr, rec, m, anchor)
-    rec.flush() if hasattr(rec, "flush") else None
-    if hasattr(rec, "disconnect"):
-        rec.disconnect()
+    if hasattr(rec, "flush"):
+        rec.flush()
     return {"frames": len(r)}
 
 
 def _frame(rr, rec, m: dict, anchor) -> None:
     for topic, path in (("/camera/image", "camera/image"), ("/camera/segmented", "camera/segmented")):
         if topic in m:
-            rec.log(path, rr.EncodedImage(contents=base64.b64decode(m[topic]["data"]), media_type="image/png"))
+            rec.log(path, rr.EncodedImage(contents=base64.b64decode(m[topic]["data"]), media_type=f"image/{m[topic]['format']}"))
             if "/vision/percepts" in m:
                 _percepts_on_image(rr, rec, f"{path}/percepts", m["/vision/percepts"], [255, 0, 255])
             if "/truth/percepts" in m:

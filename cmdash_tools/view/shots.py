@@ -24,7 +24,7 @@ def shoot(log_path, out_dir, frame: int = 3) -> list[str]:
     written = []
     with ViewServer(LogSource(log_path)) as srv, sync_playwright() as p:
         b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=["--no-sandbox"])
-        page = b.new_page(viewport={"width": 1110, "height": 760})
+        page = b.new_page(viewport={"width": 1110, "height": 900})
         page.goto(srv.url)
         page.wait_for_function("window.cmdashView && window.cmdashView.ready && window.cmdashView.k === 0")
         for k in range(1, frame + 1):
