@@ -14,6 +14,7 @@ through `detect/frame.py`; this module only packs their results and the run's ow
 from __future__ import annotations
 
 import base64
+import functools
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -54,10 +55,9 @@ def stamp(t: float) -> dict:
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 
-def image_message(rgb: np.ndarray, t: float, frame_id: str, fmt: str = "png") -> dict:
-    """A foxglove.CompressedImage (base64) of an RGB uint8 image: "png" (lossless) or "jpeg" (quality
-    JPEG_QUALITY, about 9x smaller and 20x faster to encode on the noisy 208x160 frames)."""
-    bgr = np.ascontiguousarray(rgb[..., ::-1])
+def image_message(bgr: np.ndarray, t: float, frame_id: str, fmt: str = "png") -> dict:
+    """A foxglove.CompressedImage (base64) of a B, G, R uint8 image (OpenCV's order): "png" (lossless)
+    or "jpeg" (quality JPEG_QUALITY, about 9x smaller and 20x faster to encode on noisy 208x160 frames)."""
     if fmt == "jpeg":
         ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
     else:
@@ -87,38 +87,45 @@ def make_image(ctx):
     from ..evaluate.report import yuv_to_rgb
 
     def fn(ctx, w):
-        return {"/camera/image": _timed(w, "encode", image_message, yuv_to_rgb(w.yuv), w.t, "camera", ctx.image_format)}
+        bgr = cv2.cvtColor(yuv_to_rgb(w.yuv), cv2.COLOR_RGB2BGR)
+        return {"/camera/image": _timed(w, "encode", image_message, bgr, w.t, "camera", ctx.image_format)}
     return fn
 
 
 def make_segmentation(ctx):
-    from ..colortable.onboard import regions_of
     from ..model.classes import CLASS_COLORS_RGB
 
     colors = np.array([CLASS_COLORS_RGB.get(c, (255, 0, 255)) for c in ctx.src.classes]
                       + [(255, 0, 255)] * (256 - len(ctx.src.classes)), np.uint8)
+    colors_bgr = np.ascontiguousarray(colors[:, ::-1])
 
     def fn(ctx, w):
         w.classmap = _timed(w, "segment", ctx.src.classmap_of, w.yuv)
         w.corrected = _timed(w, "segment", ctx.src.corrected_of, w.yuv)
         seg = ctx.src.segmenter
-        n_regions = len(regions_of(seg, ctx.src.classes)) if seg is not None else 0
+        # The regions the detectors see: each class's list (area >= its minimum, merged), as regions_of counts them.
+        n_regions = sum(len(seg.class_list(c)) for c in range(1, len(ctx.src.classes))) if seg is not None else 0
         info = {"runs": int(seg.num_runs) if seg is not None else 0, "regions": n_regions,
                 "overflow": bool(seg.overflow) if seg is not None else False,
                 "classes": list(ctx.src.classes), "colors": colors[:len(ctx.src.classes)].tolist()}
         w.notes["segment"] = f"{info['runs']} runs, {n_regions} regions" + (" (overflow)" if info["overflow"] else "")
-        img = _timed(w, "encode", image_message, colors[w.classmap], w.t, "camera", "png")  # classes: lossless
+        img = _timed(w, "encode", lambda: image_message(np.take(colors_bgr, w.classmap, axis=0), w.t, "camera", "png"))
         return {"/camera/segmented": img, "/vision/segmentation": info}
     return fn
+
+
+@functools.lru_cache(maxsize=4)
+def _border(W: int, H: int, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    """n pixels along each edge of a W x H image, clockwise from the top-left corner."""
+    u = np.concatenate([np.linspace(0, W - 1, n), np.full(n, W - 1), np.linspace(W - 1, 0, n), np.zeros(n)])
+    v = np.concatenate([np.zeros(n), np.linspace(0, H - 1, n), np.full(n, H - 1), np.linspace(H - 1, 0, n)])
+    return u, v
 
 
 def footprint(camera) -> list:
     """The ground the camera sees, robot frame mm: the image border's rays where they hit the carpet,
     capped at FOOTPRINT_RANGE_MM (a ray above the horizon is drawn to the cap along its heading)."""
-    W, H = camera.width, camera.height
-    n = 6
-    u = np.concatenate([np.linspace(0, W - 1, n), np.full(n, W - 1), np.linspace(W - 1, 0, n), np.zeros(n)])
-    v = np.concatenate([np.zeros(n), np.linspace(0, H - 1, n), np.full(n, H - 1), np.linspace(H - 1, 0, n)])
+    u, v = _border(camera.width, camera.height)
     g, hit = camera.ground_points(np.column_stack([u, v]))
     t = camera.T_robot_camera[:2, 3]
     rays = camera.rays(u, v)[:, :2]

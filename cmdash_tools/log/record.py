@@ -147,7 +147,7 @@ def record(run_path, tables, stream, sink=None, progress=None, pace: bool = Fals
     counts: dict[str, int] = {}
     it = range(len(ctx.set))
     bar = progress(it) if progress else contextlib.nullcontext(it)
-    t_start = time.perf_counter()
+    t_start, cpu_start = time.perf_counter(), time.process_time()
     with bar as frames:
         for k in frames:
             msgs = rec.frame(k)
@@ -162,9 +162,11 @@ def record(run_path, tables, stream, sink=None, progress=None, pace: bool = Fals
                     _wait_until(t_start, ctx.times[k] - ctx.times[0])
                 sink(k, t_ns, msgs)
     writer.finish()
-    seconds = time.perf_counter() - t_start
+    seconds, cpu = time.perf_counter() - t_start, time.process_time() - cpu_start
+    # Frames per CPU-second: what one free core does; on a shared, loaded host the wall rate is lower.
     return {"run": str(ctx.set.root), "frames": len(ctx.set), "topics": counts,
-            "seconds": round(seconds, 3), "frames_per_second": round(len(ctx.set) / max(seconds, 1e-9), 1)}
+            "seconds": round(seconds, 3), "frames_per_second": round(len(ctx.set) / max(seconds, 1e-9), 1),
+            "cpu_seconds": round(cpu, 3), "frames_per_cpu_second": round(len(ctx.set) / max(cpu, 1e-9), 1)}
 
 
 def _wait_until(t_start: float, offset: float) -> None:
