@@ -324,7 +324,7 @@ async function setAnchor() {  // odometry is drawn from the first frame's truth 
 function onMeta(meta) {
   V.meta = meta; V.n = meta.frames;
   $("timeline").max = Math.max(0, V.n - 1);
-  $("source").textContent = meta.source + (meta.log && meta.log.run ? ` (run ${meta.log.run})` : "");
+  $("source").textContent = meta.source + (meta.log && meta.log.run ? ` · run: ${meta.log.run}` : "");
   $("live-badge").hidden = !(meta.live && !meta.done);
   $("follow-label").hidden = !meta.live;
   buildLayerFilters();
