@@ -19,6 +19,16 @@ ALWAYS = {"/frame", "/camera/image", "/camera/segmented", "/vision/segmentation"
           "/vision/percepts", "/odometry", "/truth/pose", "/truth/percepts", "/debug/text"}
 
 
+def _localization_in_build() -> bool:
+    from cmdash_tools.core import _core
+
+    return hasattr(_core, "Localizer")
+
+
+if _localization_in_build():  # issue 16's stage, merged from branch localization
+    ALWAYS |= {"/localization/estimate", "/localization/samples"}
+
+
 @pytest.fixture(scope="module")
 def logged(tmp_path_factory):
     root = tmp_path_factory.mktemp("log")
@@ -82,6 +92,35 @@ def test_log_times_and_frames_follow_the_run(logged):
         assert m["/truth/percepts"] == fr.truth
         assert m["/camera/info"]["T_robot_camera"] == fr.camera_pose.tolist()
         assert m["/debug/text"]["lines"][0].startswith(f"frame {k} ")
+
+
+@pytest.mark.skipif(not _localization_in_build(), reason="this build has no localization stage")
+def test_localization_reads_no_truth(logged, tmp_path):
+    """The estimate comes from the odometry and the percepts alone: the same run without its truth
+    (robot_pose, events, truth, masks) logs the same estimates and samples, and no /truth channels."""
+    import numpy as np
+
+    root, run, t, out, _ = logged
+    bare = tmp_path / "bare"
+    import shutil
+
+    shutil.copytree(run, bare)
+    meta = json.loads((bare / "set.json").read_text())
+    for f in meta["frames"]:
+        for k in ("robot_pose", "events", "truth", "mask"):
+            f.pop(k, None)
+    (bare / "set.json").write_text(json.dumps(meta))
+    o = tmp_path / "bare.mcap"
+    assert run_cli(["log", "--tables", t, bare, "-o", o]).exit_code == 0
+    a, b = read_all(out)[0], read_all(o)[0]
+    assert not any(topic.startswith("/truth/") for m in b.values() for topic in m)
+    for lt in a:
+        assert b[lt]["/localization/estimate"] == a[lt]["/localization/estimate"]
+        assert b[lt]["/localization/samples"] == a[lt]["/localization/samples"]
+        cov = np.array(a[lt]["/localization/estimate"]["cov"])
+        assert cov.shape == (3, 3) and np.allclose(cov, cov.T) and np.all(np.diag(cov) >= 0)
+        s = np.array(a[lt]["/localization/samples"]["samples"])
+        assert s.ndim == 2 and s.shape[1] == 4 and len(s) > 0
 
 
 def test_odometry_delta_is_the_motion_since_the_previous_frame(logged):
@@ -284,3 +323,25 @@ def test_view_prints_its_address(logged):
     assert r.exit_code == 0, r.stderr
     s = json.loads(r.stdout)
     assert s["url"].startswith("http://127.0.0.1:") and s["frames"] == FRAMES
+
+
+def test_rerun_export_holds_the_same_layers(logged, tmp_path):
+    """--to rerun writes a .rrd (rerun-sdk, an optional extra) with every frame's images, percepts,
+    poses and debug text, read back by rerun's own reader."""
+    pytest.importorskip("rerun", reason="rerun-sdk is an optional extra: pip install 'cmdash-tools[rerun]'")
+    from rerun.chunk import RrdReader
+
+    root, run, t, _, _ = logged
+    out = tmp_path / "run.rrd"
+    r = run_cli(["log", "--tables", t, run, "-o", out, "--to", "rerun", "--json"])
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(r.stdout)["to"] == "rerun" and not list(tmp_path.glob(".run.rrd.*"))
+    rows = {}
+    for ch in RrdReader(out).stream():
+        if not ch.is_static:
+            assert "frame" in ch.timeline_names
+        rows[ch.entity_path] = rows.get(ch.entity_path, 0) + ch.num_rows
+    for e in ("/camera/image", "/camera/segmented", "/camera/image/percepts/lines", "/field/truth",
+              "/field/odometry", "/field/camera_view", "/debug"):
+        assert rows.get(e) == FRAMES, (e, rows.get(e))
+    assert rows.get("/field/lines") == 1  # the field, static

@@ -102,10 +102,18 @@ def test_step_toggle_and_play_in_chromium(logged, browser, tmp_path):  # noqa: F
         page.click("#next")
         _wait_frame(page, 2)
 
-        # The drawn pose is the log's: the truth (no estimate on main) at frame 2, drawn in green.
+        # The drawn poses are the log's: the estimate (when the build has localization) in magenta,
+        # on top, and the truth in green; the percepts are placed at the estimate, else the truth.
         drawn = page.evaluate("window.cmdashView.drawn")
-        assert drawn["frame"] == 2 and drawn["placed_by"] == "truth"
-        assert drawn["truth"] == pytest.approx(frames[times[2]]["/truth/pose"]["pose"])
+        m2 = frames[times[2]]
+        assert drawn["frame"] == 2
+        assert drawn["truth"] == pytest.approx(m2["/truth/pose"]["pose"])
+        if "/localization/estimate" in m2:
+            assert drawn["placed_by"] == "estimate"
+            assert drawn["estimate"] == pytest.approx(m2["/localization/estimate"]["pose"])
+            assert _pixel(page, "field", drawn["estimate_px"])[:3] == [255, 96, 255]
+        else:
+            assert drawn["placed_by"] == "truth" and page.locator('input[data-layer="estimate"]').is_disabled()
         od = drawn["odometry"]
         assert od[:2] != pytest.approx(drawn["truth"][:2], abs=1.0)  # the run's odometry drifts off the truth
         assert _pixel(page, "field", drawn["truth_px"])[:3] == [0, 255, 0]
@@ -125,7 +133,7 @@ def test_step_toggle_and_play_in_chromium(logged, browser, tmp_path):  # noqa: F
         _layer(page, "debug", True)
         assert page.inner_text("#debug").startswith("frame 2 ")
         # A layer whose channel is not in the log is shown disabled.
-        assert page.locator('input[data-layer="estimate"]').is_disabled()
+        assert page.locator('input[data-layer="hypotheses"]').is_disabled()
 
         page.screenshot(path=str(tmp_path / "viewer.png"))
         assert (tmp_path / "viewer.png").stat().st_size > 10000

@@ -1,11 +1,12 @@
-"""`cmdash bench` suite "log": `cmdash log` on a 10-minute, 30 frames/s run (every stage on every frame),
-and the viewer's step on that log (an HTTP request for a random frame to the viewer's server, read
-through the MCAP index).
+"""`cmdash bench` suite "log": `cmdash log`'s rate (every stage on every frame) on a 30 frames/s run
+made of 12 rendered frames (log/longrun.py; repeated pixels change none of the per-frame work), and
+the viewer's step on a 10-minute, 30 frames/s log (an HTTP request for a random frame to the
+viewer's server, read through the MCAP index).
 
-The run repeats 12 rendered frames (log/longrun.py); repeated pixels change none of the per-frame
-work. The setup logs the whole run once and reports that rate (`full_run_frames_per_second`) and
-the step latencies over 200 random frames (`step_ms`: median, 95th percentile, max); the cases
-repeat a 300-frame run's logging and batches of 20 random steps for the harness's medians.
+The 10-minute log repeats the messages of a logged 12-frame run at new times (`replicate_log`):
+the file the reader sees is a 10-minute log's (18,000 frames, every channel), made without running
+the pipeline 18,000 times. The setup reports the step latencies over 200 random frames (`step_ms`:
+median, 95th percentile, max); the cases are a 10 s run's logging and batches of 20 random steps.
 """
 
 from __future__ import annotations
@@ -27,18 +28,16 @@ MINUTES = 10.0
 
 @functools.lru_cache(maxsize=1)
 def _setup():
-    from ..log.longrun import make_long_run
+    from ..log.longrun import make_long_run, replicate_log
     from ..log.record import record
 
     tmp = Path(tempfile.mkdtemp(prefix="cmdash-bench-log."))
-    long = make_long_run(tmp / "long", minutes=MINUTES)
     short = make_long_run(tmp / "short", minutes=10.0 / 60.0)
-    log = tmp / "long.mcap"
-    t0 = time.perf_counter()
-    with open(log, "wb") as f:
-        s = record(long["run"], long["tables"], f)
-    full = s["frames"] / (time.perf_counter() - t0)
-    return tmp, long, short, log, full, log.stat().st_size
+    seed_log = tmp / "seed.mcap"
+    with open(seed_log, "wb") as f:
+        s = record(short["run"], short["tables"], f)
+    long = replicate_log(seed_log, tmp / "long.mcap", minutes=MINUTES)
+    return tmp, long, short, Path(long["log"]), s, long["bytes"]
 
 
 def _step_latencies(url: str, n_frames: int, steps: int, rng: random.Random) -> list[float]:
@@ -57,16 +56,16 @@ def cases() -> list[Case]:
     from ..log.record import record
     from ..view.server import LogSource, ViewServer
 
-    tmp, long, short, log, full, size = _setup()
+    tmp, long, short, log, first, size = _setup()
     server = ViewServer(LogSource(log)).start()  # lives for the process (the bench's)
     n = long["frames"]
     ms = sorted(_step_latencies(server.url, n, 200, random.Random(1)))
     step_notes = {"detail": f"{n} frames, {size / 2**20:.0f} MiB log; step ms over 200 random frames: median "
                             f"{statistics.median(ms):.1f}, p95 {ms[int(0.95 * len(ms)) - 1]:.1f}, max {ms[-1]:.1f}",
                   "step_ms": {"median": statistics.median(ms), "p95": ms[int(0.95 * len(ms)) - 1], "max": ms[-1]}}
-    log_notes = {"detail": f"the whole {MINUTES:g}-minute run ({n} frames) logged at {full:.0f} frames/s; "
-                           f"repeats on a {short['frames']}-frame run",
-                 "full_run_frames_per_second": full}
+    log_notes = {"detail": f"{short['frames']}-frame run; first pass {first['frames_per_second']:.0f} frames/s, "
+                           f"{first['frames_per_cpu_second']:.0f} per CPU-second (on a loaded host the wall rate is lower)",
+                 "frames_per_cpu_second": first["frames_per_cpu_second"]}
     rng = random.Random(2)
 
     def log_short() -> int:

@@ -93,6 +93,7 @@ def log_cmd(run, tables, out, to, images, serve, pace, linger, force, as_json):
 
 
 def _record_rerun(run, tables, out, force, sink, bar, pace, images) -> dict:
+    import shutil
     import tempfile
 
     from ..io.atomic import atomic_stream
@@ -103,9 +104,10 @@ def _record_rerun(run, tables, out, force, sink, bar, pace, images) -> dict:
         mcap = Path(tmp) / "log.mcap"
         with open(mcap, "wb") as f:
             summary = record(run, tables, f, sink=sink, progress=bar, pace=pace, image_format=images)
-        with atomic_stream(out, force) as f:
-            f.close()
-            export_rerun(mcap, f.name)
+        rrd = Path(tmp) / "log.rrd"
+        export_rerun(mcap, rrd)
+        with atomic_stream(out, force) as f, open(rrd, "rb") as src:
+            shutil.copyfileobj(src, f)
     return summary
 
 

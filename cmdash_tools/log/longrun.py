@@ -65,6 +65,28 @@ def make_long_run(out: str | Path, minutes: float = 10.0, rate: float = 30.0, un
     return {"run": str(run), "tables": str(out / "tables"), "frames": n}
 
 
+def replicate_log(log_in: str | Path, out: str | Path, minutes: float = 10.0, rate: float = 30.0) -> dict:
+    """A log of minutes * 60 * rate frames made by repeating the frames of `log_in` (a log `cmdash log`
+    wrote) at new times: the same channels, schemas, message sizes and file structure a long run's log
+    has, without running the pipeline again (for measuring the reader and the viewer at scale; the
+    logging rate is measured on the pipeline itself). Each copy's /frame index and time are its own."""
+    from ..io.mcaplog import LogReader, LogWriter, seconds_to_ns
+
+    n = int(round(minutes * 60 * rate))
+    with LogReader(log_in) as r, open(out, "wb") as f:
+        frames = [r.frame(k) for k in range(len(r))]
+        w = LogWriter(f, meta={**{k: v for k, v in r.meta.items() if k != "format"}, "frames": n,
+                               "replicated_from": str(log_in)})
+        for topic, name in r.topics.items():
+            w.channel(topic, name, r.schemas[name])
+        for k in range(n):
+            m = dict(frames[k % len(frames)])
+            m["/frame"] = {**m["/frame"], "index": k, "t": round(k / rate, 6)}
+            w.frame(seconds_to_ns(k / rate), m)
+        w.finish()
+    return {"log": str(out), "frames": n, "bytes": Path(out).stat().st_size}
+
+
 def main() -> None:
     import argparse
 

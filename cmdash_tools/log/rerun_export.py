@@ -117,8 +117,8 @@ def export_rerun(log_path, out_path) -> dict:
                 tp = m.get("/truth/pose", {}).get("pose")
                 anchor = {"odometry": m["/odometry"]["odometry"], "pose": tp or [0.0, 0.0, 0.0]}
             _frame(rr, rec, m, anchor)
-    if hasattr(rec, "flush"):
-        rec.flush()
+    rec.flush()
+    rec.disconnect()  # closes the file sink: the .rrd is complete when this returns
     return {"frames": len(r)}
 
 

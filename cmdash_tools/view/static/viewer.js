@@ -237,8 +237,12 @@ async function render(f) {
   drawField(g);
   const [placedBy, pose] = placement(m);
   const drawn = { frame: f.index, placed_by: placedBy };
+  // Back to front: the camera's footprint, samples, percepts and the world model, then the poses on top.
   if (on("camera_view")) drawCameraView(g, m, pose);
   if (on("samples") && m["/localization/samples"]) drawSamples(g, m["/localization/samples"]);
+  if (on("field_percepts") && m["/vision/percepts"]) drawPerceptsOnField(g, m["/vision/percepts"], pose);
+  if (on("hypotheses") && m["/world"]) drawHypotheses(g, m["/world"]);
+  if (on("players") && m["/world"]) drawPlayers(g, m["/world"]);
   if (on("odometry")) { const od = odometryPose(m); if (od) { robotMarker(g, od, "#c0c0c0", 1.5); drawn.odometry = od; } }
   if (on("truth") && m["/truth/pose"] && m["/truth/pose"].pose) {
     drawn.truth = m["/truth/pose"].pose; drawn.truth_px = robotMarker(g, drawn.truth, "#00ff00", 2);
@@ -247,9 +251,6 @@ async function render(f) {
     const e = m["/localization/estimate"];
     ellipse(g, e.pose, e.cov, "#ff60ff"); drawn.estimate = e.pose; drawn.estimate_px = robotMarker(g, e.pose, "#ff60ff", 2.5);
   }
-  if (on("field_percepts") && m["/vision/percepts"]) drawPerceptsOnField(g, m["/vision/percepts"], pose);
-  if (on("hypotheses") && m["/world"]) drawHypotheses(g, m["/world"]);
-  if (on("players") && m["/world"]) drawPlayers(g, m["/world"]);
   $("debug").textContent = on("debug") && m["/debug/text"] ? m["/debug/text"].lines.join("\n") : "";
   const fmt = (p) => p ? `${p[0].toFixed(0)} mm, ${p[1].toFixed(0)} mm, ${(p[2] * 180 / Math.PI).toFixed(1)} deg` : "-";
   $("pose-readout").textContent = `estimate ${fmt(drawn.estimate)}\ntruth    ${fmt(drawn.truth)}\n` +
