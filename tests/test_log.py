@@ -25,8 +25,17 @@ def _localization_in_build() -> bool:
     return hasattr(_core, "Localizer")
 
 
+def _world_in_build() -> bool:
+    from cmdash_tools.core import _core
+
+    return _localization_in_build() and hasattr(_core, "WorldModel")
+
+
 if _localization_in_build():  # issue 16's stage, merged from branch localization
     ALWAYS |= {"/localization/estimate", "/localization/samples"}
+if _world_in_build():  # issue 17's stage, merged from branch worldmodel
+    ALWAYS |= {"/world"}
+SOURCES = {"vision", "possession", "kick", "kick_failed", "game_manager", "teammate"}
 
 
 @pytest.fixture(scope="module")
@@ -117,6 +126,11 @@ def test_localization_reads_no_truth(logged, tmp_path):
     for lt in a:
         assert b[lt]["/localization/estimate"] == a[lt]["/localization/estimate"]
         assert b[lt]["/localization/samples"] == a[lt]["/localization/samples"]
+        if _world_in_build():
+            assert b[lt]["/world"] == a[lt]["/world"]
+            w = a[lt]["/world"]
+            assert all(h["source"] in SOURCES and len(h["state"]) == 4 for h in w["hypotheses"])
+            assert w["ball"] is None or w["ball"]["hypothesis"] in {h["id"] for h in w["hypotheses"]}
         cov = np.array(a[lt]["/localization/estimate"]["cov"])
         assert cov.shape == (3, 3) and np.allclose(cov, cov.T) and np.all(np.diag(cov) >= 0)
         s = np.array(a[lt]["/localization/samples"]["samples"])

@@ -15,39 +15,17 @@ from __future__ import annotations
 
 import base64
 import functools
-import time
-from dataclasses import dataclass, field
-from typing import Callable
 
 import cv2
 import numpy as np
 
 from . import schemas as S
+from .estimates import make_localization, make_world
+from .work import Layer, Work
+from .work import timed as _timed
 
 JPEG_QUALITY = 90
 FOOTPRINT_RANGE_MM = 4000.0  # the camera's footprint is drawn out to this distance (rays near the horizon go far)
-
-
-@dataclass
-class Work:
-    """One frame in flight: what the layers share. Images are H x W x 3 uint8 Y, U, V."""
-
-    k: int
-    t: float
-    yuv: np.ndarray
-    classmap: np.ndarray | None = None
-    corrected: np.ndarray | None = None
-    camera: object = None
-    percepts: dict | None = None
-    ms: dict = field(default_factory=dict)  # stage -> milliseconds
-    notes: dict = field(default_factory=dict)  # stage -> one line of debug text
-
-
-@dataclass
-class Layer:
-    name: str
-    topics: dict  # topic -> (schema name, schema)
-    make: Callable  # make(ctx) -> (fn(ctx, work) -> {topic: msg}) | None
 
 
 def stamp(t: float) -> dict:
@@ -83,13 +61,6 @@ def palette_png_message(classmap: np.ndarray, palette_rgb: np.ndarray, t: float,
     im.save(buf, format="PNG", compress_level=1)
     return {"timestamp": stamp(t), "frame_id": frame_id, "format": "png",
             "data": base64.b64encode(buf.getvalue()).decode("ascii")}
-
-
-def _timed(w: Work, stage: str, fn, *a, **kw):
-    t0 = time.perf_counter()
-    out = fn(*a, **kw)
-    w.ms[stage] = w.ms.get(stage, 0.0) + 1000 * (time.perf_counter() - t0)
-    return out
 
 
 # --- layers on main: the frame, the images, segmentation, percepts, camera, odometry, truth, debug text
@@ -213,71 +184,12 @@ def make_truth(ctx):
 def make_debug(ctx):
     def fn(ctx, w):
         lines = [f"frame {w.k} ({ctx.set.frames[w.k].id}) t={w.t:.3f} s"]
-        for stage in ("segment", "detect", "localize", "encode"):
+        for stage in ("segment", "detect", "localize", "world", "encode"):
             if stage in w.ms or stage in w.notes:
                 lines.append(f"{stage}: {w.notes.get(stage, '')}"
                              + (f" [{w.ms[stage]:.2f} ms]" if stage in w.ms else ""))
         return {"/debug/text": {"lines": lines}}
     return fn
-
-
-# --- layers from stages on other branches: present when their stage is in this build
-
-def _rows(items, cols: int) -> np.ndarray:
-    return np.ascontiguousarray(np.asarray(items, float).reshape(-1, cols))
-
-
-def localizer_for_field():
-    """The core's Monte Carlo localizer on the core's own 2005 field (issue 16's stage), globally
-    uncertain at the start; None when this build has no localization."""
-    from ..core import _core
-
-    if not hasattr(_core, "Localizer"):
-        return None
-    f = _core.field_2005()
-    corners = [["LTX".index(c[0]), c[1], c[2], c[3]] for c in f["corners"]]
-    sizes = {k: f[k] for k in ("line_width", "half_length", "half_width", "carpet_margin", "circle_radius")}
-    loc = _core.Localizer(_core.localization_default_params(), _rows(f["segments"], 4), _rows(corners, 4),
-                          _rows(f["posts"], 3), _rows(f["beacons"], 4), sizes)
-    loc.reset_uniform()
-    return loc
-
-
-def localization_percepts(p: dict) -> tuple:
-    """A frame's percepts (detections schema, robot frame mm) as the localizer's rows: lines (N x 4),
-    corners (N x 4: type L/T/X as 0/1/2, x, y, heading), circle (empty or x, y, heading), posts, beacons."""
-    lines = [[*ln["robot"][0], *ln["robot"][1]] for ln in p.get("lines", []) if "robot" in ln]
-    corners = [["LTX".index(c["type"]), *c["robot"], c["heading"]] for c in p.get("corners", []) if "robot" in c]
-    cc = p.get("center_circle")
-    circle = np.asarray([*cc["robot"], cc["heading"]] if cc and "robot" in cc else [], float)
-    return _rows(lines, 4), _rows(corners, 4), circle, _rows([], 3), _rows([], 4)
-
-
-def make_localization(ctx):
-    """The localization's estimate and samples after each frame's update, from the run's odometry and
-    the frame's percepts only (never the truth); absent without odometry or the stage."""
-    if not all("odometry" in f.extra for f in ctx.set.frames):
-        return None
-    loc = localizer_for_field()
-    if loc is None:
-        return None
-
-    def fn(ctx, w):
-        od = ctx.set.frames[w.k].extra["odometry"]
-        r = _timed(w, "localize", loc.update, float(od[0]), float(od[1]), float(od[2]),
-                   *localization_percepts(w.percepts))
-        xyz, wt = loc.samples()
-        w.notes["localize"] = f"{int(r['resets'])} samples reset, {len(wt)} samples"
-        return {"/localization/estimate": {"pose": [float(x) for x in r["pose"]],
-                                           "cov": [[float(x) for x in row] for row in r["cov"]],
-                                           "resets": int(r["resets"])},
-                "/localization/samples": {"samples": np.round(np.column_stack([xyz, wt]), 4).tolist()}}
-    return fn
-
-
-def make_world(ctx):
-    """The world model's ball hypotheses, opponents and teammates (issue 17's stage), when present."""
-    return None
 
 
 LAYERS = [
