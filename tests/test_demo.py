@@ -9,13 +9,19 @@ def test_demo_end_to_end(tmp_path, cli):
     assert r.exit_code == 0, r.stderr
     s = json.loads(r.stdout)
     assert set(s["steps"]) == {"tables", "color calibration", "correction", "colour table", "vision", "localization",
-                               "odometry", "overhead", "world model"}
+                               "odometry", "overhead", "world model", "log"}
     # Every figure beside its target; the summary names each one that misses it.
     figures = [f for step in s["steps"].values() for f in step.get("figures", [])]
     assert {"colour table", "vision", "odometry"} <= {n for n, st in s["steps"].items() if st.get("figures")}
     assert all(isinstance(f["met"], bool) for f in figures if f["target"] is not None)
     assert s["not_met"] == [f["figure"] for f in figures if f["met"] is False]
     assert any(f["figure"].startswith("recall of ") for f in s["steps"]["colour table"]["figures"])
+    # It logs its run and says how to view it.
+    from cmdash_tools.io.mcaplog import LogReader
+
+    assert f"cmdash view {out / 'run.mcap'}" in s["steps"]["log"]["headline"]
+    with LogReader(out / "run.mcap") as log:
+        assert len(log) == s["steps"]["log"]["frames"] > 0 and "/vision/percepts" in log.topics
     page = (out / "index.html").read_text()
     for img in ("color_radial_U.png", "segmentation.png", "odometry_square.png", "overhead_overlay_report.png",
                 "localization_trajectory.png"):

@@ -257,6 +257,16 @@ def step_overhead(out: Path, rep: Report) -> dict:
             "figures": [_figure("alignment, median field-point error (mm)", r["align_median_mm"])]}
 
 
+def step_log(out: Path, rep: Report) -> dict:
+    """Log every onboard stage over the localization step's rendered run to MCAP, and say how to view it."""
+    s = _cmd(["log", "--tables", out / "tables", out / "run", "-o", out / "run.mcap"])
+    rep.heading("Log and viewer")
+    rep.text(f"{s['frames']} frames logged with every stage ({', '.join(sorted(s['topics']))}) to run.mcap; "
+             f"view it with: cmdash view {out / 'run.mcap'}")
+    return {"headline": f"{s['frames']} frames logged to {out / 'run.mcap'}; view it: cmdash view {out / 'run.mcap'}",
+            "log": str(out / "run.mcap"), "frames": s["frames"]}
+
+
 def _png(path: Path):
     import cv2
 
@@ -282,4 +292,5 @@ STEPS = [("tables", step_tables), ("color calibration", step_color), ("correctio
          ("colour table", step_colortable), ("vision", step_vision), ("localization", step_localization),
          ("odometry", step_odometry),
          ("overhead", step_overhead),
-         ("world model", step_worldmodel)]
+         ("world model", step_worldmodel),
+         ("log", step_log)]
