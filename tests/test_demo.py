@@ -13,7 +13,8 @@ def test_demo_end_to_end(tmp_path, cli):
     # Every figure beside its target; the summary names each one that misses it.
     figures = [f for step in s["steps"].values() for f in step.get("figures", [])]
     assert {"colour table", "vision", "odometry"} <= {n for n, st in s["steps"].items() if st.get("figures")}
-    assert all(isinstance(f["met"], bool) for f in figures if f["target"] is not None)
+    # A figure with nothing to score (no goals or beacons in the sample truth) is n/a, never "met".
+    assert all(isinstance(f["met"], bool) == (f["value"] is not None) for f in figures if f["target"] is not None)
     assert s["not_met"] == [f["figure"] for f in figures if f["met"] is False]
     assert any(f["figure"].startswith("recall of ") for f in s["steps"]["colour table"]["figures"])
     # It logs its run and says how to view it.

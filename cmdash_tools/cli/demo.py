@@ -82,7 +82,8 @@ def _figure_line(f: dict) -> str:
     if f["target"] is None:
         return f"{f['figure']}: {v}"
     op = ">=" if f["kind"] == "min" else "<="
-    return f"{f['figure']}: {v} (target {op} {f['target']:g}: {'met' if f['met'] else 'NOT MET'})"
+    verdict = {True: "met", False: "NOT MET", None: "n/a: nothing to score"}[f["met"]]
+    return f"{f['figure']}: {v} (target {op} {f['target']:g}: {verdict})"
 
 
 def step_tables(out: Path, rep: Report) -> dict:

@@ -18,7 +18,7 @@ std::vector<std::uint8_t> kick_file(const std::vector<float>& v, std::uint32_t r
   std::memcpy(b.data(), "CMDT", 4);
   auto u16 = [&](std::size_t at, std::uint16_t x) { b[at] = x & 0xff; b[at + 1] = static_cast<std::uint8_t>(x >> 8); };
   auto u32 = [&](std::size_t at, std::uint32_t x) { for (int i = 0; i < 4; ++i) b[at + i] = static_cast<std::uint8_t>(x >> (8 * i)); };
-  u16(4, 1);
+  u16(4, 2);
   u16(6, static_cast<std::uint16_t>(cmdash::TableKind::Kick));
   u32(8, rows);
   u32(12, cols);
@@ -26,7 +26,7 @@ std::vector<std::uint8_t> kick_file(const std::vector<float>& v, std::uint32_t r
   u16(20, static_cast<std::uint16_t>(cmdash::DType::F32));
   u32(24, static_cast<std::uint32_t>(4 * v.size()));
   std::memcpy(b.data() + 32, v.data(), 4 * v.size());
-  u32(28, cmdash::crc32(b.data() + 32, 4 * v.size()));
+  u32(28, cmdash::table_crc32(b.data(), 4 * v.size()));
   return b;
 }
 
