@@ -4,11 +4,13 @@ one-line errors for a bad frame with nothing written, Ctrl-C leaves nothing behi
 from __future__ import annotations
 
 import json
+import re
 import os
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -239,7 +241,21 @@ def test_ctrl_c_stops_every_worker_and_leaves_nothing(data, tmp_path):
     # SIGINT back to its default in the child, as in a terminal (a shell's background job would ignore it).
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    time.sleep(6.0)          # the pool has started and frames are on the way
+    # Interrupt once the progress on stderr counts the first frames done: the pool has started and frames
+    # are on the way, however fast or loaded the machine is.
+    err: list[str] = []
+    started = threading.Event()
+
+    def read_stderr():
+        for raw in p.stderr:
+            err.append(raw.decode())
+            if re.search(r"\b\d+/\d+\b", err[-1]):
+                started.set()
+        started.set()
+
+    reader = threading.Thread(target=read_stderr, daemon=True)
+    reader.start()
+    assert started.wait(60) and p.poll() is None, "the command ended before it could be interrupted"
     os.killpg(p.pid, signal.SIGINT)
     try:
         p.wait(timeout=60)
@@ -247,7 +263,8 @@ def test_ctrl_c_stops_every_worker_and_leaves_nothing(data, tmp_path):
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode != 0
-    assert "Traceback" not in p.stderr.read().decode()
+    reader.join(10)
+    assert "Traceback" not in "".join(err)
     for _ in range(40):                          # no worker of the group is left (give them a moment)
         try:
             os.killpg(p.pid, 0)

@@ -69,6 +69,11 @@ def _changed(page, canvas: str) -> int:
                          f"if (d[i] !== s[i] || d[i + 1] !== s[i + 1] || d[i + 2] !== s[i + 2]) n++; return n; }}")
 
 
+def _has_percepts(p: dict) -> bool:
+    """Whether a /vision/percepts message holds anything drawn over the image."""
+    return any(p.get(k) for k in ("lines", "corners", "robots", "goals", "beacons", "ball", "center_circle"))
+
+
 def _layer(page, name: str, on: bool) -> None:
     box = page.locator(f'input[data-layer="{name}"]')
     (box.check if on else box.uncheck)()
@@ -119,11 +124,6 @@ def test_step_toggle_and_play_in_chromium(logged, browser, tmp_path):  # noqa: F
         assert _pixel(page, "field", drawn["truth_px"])[:3] == [0, 255, 0]
 
         # Hiding a layer changes pixels where it was drawn, and only then.
-        _snapshot(page, "img-raw")
-        _layer(page, "percepts", False)
-        assert _changed(page, "img-raw") > 20
-        _layer(page, "percepts", True)
-        assert _changed(page, "img-raw") == 0
         _layer(page, "truth", False)
         assert _pixel(page, "field", drawn["truth_px"])[:3] != [0, 255, 0]
         assert "truth" not in page.evaluate("window.cmdashView.drawn")
@@ -132,8 +132,23 @@ def test_step_toggle_and_play_in_chromium(logged, browser, tmp_path):  # noqa: F
         assert page.inner_text("#debug") == ""
         _layer(page, "debug", True)
         assert page.inner_text("#debug").startswith("frame 2 ")
-        # A layer whose channel is not in the log is shown disabled.
-        assert page.locator('input[data-layer="hypotheses"]').is_disabled()
+        # A layer is enabled exactly when one of its channels is in the log.
+        assert page.evaluate("LAYERS.every(([name, , topics]) => document.querySelector("
+                             "`input[data-layer=\"${name}\"]`).disabled === !topics.some((t) => t in V.meta.topics))")
+
+        # The percepts drawn over the frame: on the first frame that has any, hiding them changes pixels,
+        # showing them again restores every one.
+        k = next(i for i, t in enumerate(times) if _has_percepts(frames[t]["/vision/percepts"]))
+        page.keyboard.press("Home")
+        _wait_frame(page, 0)
+        for i in range(k):
+            page.keyboard.press("ArrowRight")
+            _wait_frame(page, i + 1)
+        _snapshot(page, "img-raw")
+        _layer(page, "percepts", False)
+        assert _changed(page, "img-raw") > 20
+        _layer(page, "percepts", True)
+        assert _changed(page, "img-raw") == 0
 
         page.screenshot(path=str(tmp_path / "viewer.png"))
         assert (tmp_path / "viewer.png").stat().st_size > 10000
