@@ -8,8 +8,9 @@
 
 namespace cmdash {
 
-// Landmark colours (goal posts and beacon bands).
-enum LandmarkColor : int { kColorPink = 0, kColorYellow = 1, kColorSkyblue = 2 };
+// Landmark colours of the field model (goal posts and beacon bands), as ints; the landmark stage has its
+// own LandmarkColor (landmarks.h): one name per type, or a build with -flto reports an ODR violation.
+enum FieldColor : int { kColorPink = 0, kColorYellow = 1, kColorSkyblue = 2 };
 
 struct FieldSegment {
   float x1 = 0, y1 = 0, x2 = 0, y2 = 0;
