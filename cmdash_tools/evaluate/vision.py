@@ -22,6 +22,7 @@ The rules (docs/vision.md, "Scoring"):
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -123,6 +124,29 @@ class _Acc:
     fn: int = 0
 
 
+def _once_per_frame(match):
+    """`match(T, D)` computed once per pair of lists: the report scores the same frames many times over
+    (all frames, each range band, each bin of each variation factor), and matching is most of that work.
+    Keyed by the lists' identity; the cache holds the lists themselves, so an id is never reused while
+    its entry lives, and the result is only read by the scorers."""
+    cache: dict = {}
+
+    @functools.wraps(match)
+    def wrapper(T: list, D: list):
+        hit = cache.get((id(T), id(D)))
+        if hit is not None and hit[0] is T and hit[1] is D:
+            return hit[2]
+        if len(cache) >= 100_000:
+            cache.clear()
+        result = match(T, D)
+        cache[(id(T), id(D))] = (T, D, result)
+        return result
+
+    wrapper.cache_clear = cache.clear
+    return wrapper
+
+
+@_once_per_frame
 def match_lines(T: list, D: list) -> tuple[dict, set]:
     """One frame's true lines T and detected lines D matched one to one, best first:
     ({true index: (detected index, line_match figures)}, detected indices used)."""
@@ -200,6 +224,7 @@ def corner_counts(c: dict) -> bool:
     return "robot" in c and float(np.hypot(*c["robot"])) <= CORNER_MAX_RANGE_MM
 
 
+@_once_per_frame
 def match_corners(T: list, D: list) -> tuple[dict, set]:
     """One frame's true and detected corners matched one to one by image distance (<= CORNER_PX),
     nearest first: ({true index: detected index}, detected indices used)."""
@@ -630,6 +655,8 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
 
             save_png(tmp / "overlays.png", contact_sheet([d for _, d in drawings], cols=3))
     figures["report"] = str(Path(out_dir) / "index.html")
+    match_lines.cache_clear()   # the scoring is done: hold no frame's items past the command
+    match_corners.cache_clear()
     return figures
 
 
