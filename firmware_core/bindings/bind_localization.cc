@@ -27,6 +27,7 @@ const DoubleParam kDoubles[] = {
     {"rot_per_mm", &cmdash::LocalizationParams::rot_per_mm},
     {"trans_floor", &cmdash::LocalizationParams::trans_floor},
     {"rot_floor", &cmdash::LocalizationParams::rot_floor},
+    {"stuck_share", &cmdash::LocalizationParams::stuck_share},
     {"range_sigma_rel", &cmdash::LocalizationParams::range_sigma_rel},
     {"range_sigma_min", &cmdash::LocalizationParams::range_sigma_min},
     {"bearing_sigma", &cmdash::LocalizationParams::bearing_sigma},
@@ -44,6 +45,8 @@ const DoubleParam kDoubles[] = {
     {"reset_floor", &cmdash::LocalizationParams::reset_floor},
     {"reset_pos_sigma", &cmdash::LocalizationParams::reset_pos_sigma},
     {"reset_rot_sigma", &cmdash::LocalizationParams::reset_rot_sigma},
+    {"side_z", &cmdash::LocalizationParams::side_z},
+    {"side_reset", &cmdash::LocalizationParams::side_reset},
     {"cluster_radius", &cmdash::LocalizationParams::cluster_radius},
     {"cluster_angle", &cmdash::LocalizationParams::cluster_angle},
 };
@@ -54,7 +57,8 @@ struct IntParam {
 const IntParam kInts[] = {{"samples", &cmdash::LocalizationParams::samples},
                           {"line_points", &cmdash::LocalizationParams::line_points},
                           {"resetting", &cmdash::LocalizationParams::resetting},
-                          {"reset_candidates", &cmdash::LocalizationParams::reset_candidates}};
+                          {"reset_candidates", &cmdash::LocalizationParams::reset_candidates},
+                          {"mirror_guard", &cmdash::LocalizationParams::mirror_guard}};
 
 nb::dict params_dict(const cmdash::LocalizationParams& p) {
   nb::dict d;
@@ -172,6 +176,7 @@ class PyLocalizer {
     d["cov"] = cov;
     d["resets"] = r.resets, d["terms"] = r.terms, d["cluster"] = r.cluster;
     d["likelihood"] = r.likelihood, d["short_avg"] = r.short_avg, d["long_avg"] = r.long_avg;
+    d["side_confirmed"] = r.side_confirmed;
     return d;
   }
 

@@ -1,6 +1,7 @@
 // The localization stage: its state and the order of its steps (the steps are in localization_*.cc).
 #include "cmdash/localization.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace cmdash {
@@ -50,10 +51,20 @@ void SampleSet::resize(int count) {
 }
 
 double Rng::normal() {
-  // Box-Muller; the second value is thrown away to keep the generator's state simple.
-  const double u1 = 1.0 - uniform();  // (0, 1]
-  const double u2 = uniform();
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+  if (has_spare) {
+    has_spare = false;
+    return spare;
+  }
+  double u, v, r2;
+  do {
+    u = 2.0 * uniform() - 1.0;
+    v = 2.0 * uniform() - 1.0;
+    r2 = u * u + v * v;
+  } while (r2 >= 1.0 || r2 == 0.0);
+  const double k = std::sqrt(-2.0 * std::log(r2) / r2);
+  spare = v * k;
+  has_spare = true;
+  return u * k;
 }
 
 double wrap_angle(double a) {
@@ -71,15 +82,15 @@ Pose2 odometry_delta(const Pose2& a, const Pose2& b) {
 Localizer::Localizer(const LocalizationParams& params, const FieldModel& field) : p_(params), f_(field) {}
 
 static bool params_ok(const LocalizationParams& p) {
-  const double v[] = {p.trans_per_mm, p.trans_per_rad, p.rot_per_rad, p.rot_per_mm, p.trans_floor, p.rot_floor,
+  const double v[] = {p.trans_per_mm, p.trans_per_rad, p.rot_per_rad, p.rot_per_mm, p.trans_floor, p.rot_floor, p.stuck_share,
                       p.range_sigma_rel, p.range_sigma_min, p.bearing_sigma, p.heading_sigma, p.line_sigma_rel,
                       p.line_sigma_min, p.max_range, p.outlier, p.off_field, p.grid_mm, p.alpha_short,
-                      p.alpha_long, p.reset_gain, p.max_reset, p.reset_floor, p.reset_pos_sigma, p.reset_rot_sigma,
+                      p.alpha_long, p.reset_gain, p.max_reset, p.reset_floor, p.reset_pos_sigma, p.reset_rot_sigma, p.side_z, p.side_reset,
                       p.cluster_radius, p.cluster_angle};
   for (double x : v)
     if (!std::isfinite(x) || x < 0) return false;
   return p.samples >= 1 && p.samples <= 100000 && p.line_points >= 1 && p.line_points <= 16 &&
-         p.reset_candidates >= 1 && p.reset_candidates <= 64 && p.grid_mm >= 5 && p.outlier < 1 &&
+         p.reset_candidates >= 1 && p.stuck_share <= 1 && p.side_reset <= 1 && (p.mirror_guard == 0 || p.mirror_guard == 1) && p.reset_candidates <= 64 && p.grid_mm >= 5 && p.outlier < 1 &&
          p.max_reset <= 1 && p.reset_floor <= p.max_reset && p.alpha_short <= 1 && p.alpha_long <= 1 && p.range_sigma_min > 0 &&
          p.bearing_sigma > 0 && p.heading_sigma > 0 && p.line_sigma_min > 0 && p.cluster_radius > 0 &&
          p.cluster_angle > 0;
@@ -110,6 +121,7 @@ void Localizer::reset_to(const Pose2& pose, double pos_sigma, double rot_sigma) 
   }
   short_avg_ = long_avg_ = 0;
   lost_ = false;
+  side_confirmed_ = true;  // a pose given is a pose known, the right way round
 }
 
 void Localizer::reset_uniform() {
@@ -122,6 +134,7 @@ void Localizer::reset_uniform() {
   }
   short_avg_ = long_avg_ = 0;
   lost_ = true;
+  side_confirmed_ = false;
 }
 
 LocalizationStatus Localizer::update(const Pose2& odometry, const LocalizationPercepts& obs, LocalizationResult* out) {
@@ -132,7 +145,7 @@ LocalizationStatus Localizer::update(const Pose2& odometry, const LocalizationPe
   const Pose2 delta = have_odo_ ? odometry_delta(last_odo_, odometry) : Pose2{};
   last_odo_ = odometry;
   have_odo_ = true;
-  motion_update(p_, delta, &s_, &rng_);
+  motion_update(p_, delta, obs.count() > 0 ? p_.stuck_share : 0.0, &s_, &rng_);
   eval_.prepare(p_, f_, obs);
   r.terms = eval_.terms();
   r.likelihood = sensor_update(p_, f_, tables_, eval_, &s_);
@@ -149,6 +162,17 @@ LocalizationStatus Localizer::update(const Pose2& odometry, const LocalizationPe
   }
   // The estimate is taken from the weighted samples, before resampling adds its own noise.
   estimate_pose(p_, f_, s_, &cells_, &r);
+  // Which way round: the coloured landmarks of this frame confirm the estimate's side of the mirror image
+  // when most of them are where it predicts them, and withdraw the confirmation when most are not (a
+  // kidnap, or a filter settled on the mirror image); a tie changes nothing.
+  bool colours_disagree = false;
+  if (eval_.coloured() > 0) {
+    const int agree = eval_.coloured_agreeing(r.pose, p_.side_z);
+    if (2 * agree > eval_.coloured()) side_confirmed_ = true;
+    colours_disagree = 2 * agree < eval_.coloured();
+    if (colours_disagree) side_confirmed_ = false;
+  }
+  r.side_confirmed = side_confirmed_;
   if (r.terms > 0) {
     resample_low_variance(&s_, &scratch_, &rng_);
     if (p_.resetting && long_avg_ > 0) {
@@ -156,10 +180,13 @@ LocalizationStatus Localizer::update(const Pose2& odometry, const LocalizationPe
       // The floor is there to leave the field's mirror image, which only a beacon or a goal post can
       // tell apart: with symmetric percepts alone (lines, corners, the circle) it would only seed
       // mirror-image clusters that outweigh a true one drifting on odometry (a blocked robot).
-      const double floor = (obs.n_beacons + obs.n_posts) > 0 ? p_.reset_floor : 0.0;
+      const double floor = colours_disagree ? std::max(p_.reset_floor, p_.side_reset)
+                           : (obs.n_beacons + obs.n_posts) > 0 ? p_.reset_floor : 0.0;
       share = share < floor ? floor : share > p_.max_reset ? p_.max_reset : share;
       const int count = static_cast<int>(share * s_.n + 0.5);
-      if (count > 0) r.resets = sensor_reset(p_, f_, tables_, obs, eval_, count, &s_, &rng_);
+      const double facing = r.pose.theta;
+      if (count > 0)
+        r.resets = sensor_reset(p_, f_, tables_, obs, eval_, count, &s_, &rng_, p_.mirror_guard && side_confirmed_ ? &facing : nullptr);
     }
   }
   r.short_avg = short_avg_;

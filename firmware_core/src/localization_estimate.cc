@@ -15,13 +15,13 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 struct Grid {
-  double x0, y0, cell, acell;
+  double x0, y0, cell, acell, inv_cell, inv_acell;
   int nx, ny, na;
   int size() const { return nx * ny * na; }
   int index(double x, double y, double th) const {
-    const int ix = std::min(std::max(static_cast<int>((x - x0) / cell), 0), nx - 1);
-    const int iy = std::min(std::max(static_cast<int>((y - y0) / cell), 0), ny - 1);
-    const int ia = std::min(std::max(static_cast<int>((th + kPi) / acell), 0), na - 1);
+    const int ix = std::min(std::max(static_cast<int>((x - x0) * inv_cell), 0), nx - 1);
+    const int iy = std::min(std::max(static_cast<int>((y - y0) * inv_cell), 0), ny - 1);
+    const int ia = std::min(std::max(static_cast<int>((th + kPi) * inv_acell), 0), na - 1);
     return (ia * ny + iy) * nx + ix;
   }
 };
@@ -30,6 +30,8 @@ Grid grid_for(const LocalizationParams& p, const FieldModel& f) {
   Grid g;
   g.cell = p.cluster_radius;
   g.acell = p.cluster_angle;
+  g.inv_cell = 1.0 / g.cell;
+  g.inv_acell = 1.0 / g.acell;
   g.x0 = -(f.half_length + f.carpet_margin);
   g.y0 = -(f.half_width + f.carpet_margin);
   g.nx = std::max(1, static_cast<int>(std::ceil(-2 * g.x0 / g.cell)));
@@ -45,7 +47,7 @@ bool cluster_mean(const LocalizationParams& p, const SampleSet& s, double* cx, d
   const double r2 = p.cluster_radius * p.cluster_radius;
   for (int i = 0; i < s.n; ++i) {
     const double dx = s.x[i] - *cx, dy = s.y[i] - *cy;
-    if (dx * dx + dy * dy > r2 || std::fabs(wrap_angle(s.theta[i] - *ct)) > p.cluster_angle) continue;
+    if (dx * dx + dy * dy > r2 || std::fabs(wrap_near(s.theta[i] - *ct)) > p.cluster_angle) continue;
     const double w = s.w[i];
     sw += w, sx += w * s.x[i], sy += w * s.y[i], sc += w * std::cos(s.theta[i]), ss += w * std::sin(s.theta[i]);
     ++n;
@@ -87,7 +89,7 @@ void estimate_pose(const LocalizationParams& p, const FieldModel& f, const Sampl
   double c[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
   sw = 0;
   for (int i = 0; i < s.n; ++i) {
-    const double d[3] = {s.x[i] - cx, s.y[i] - cy, wrap_angle(s.theta[i] - ct)};
+    const double d[3] = {s.x[i] - cx, s.y[i] - cy, wrap_near(s.theta[i] - ct)};
     if (d[0] * d[0] + d[1] * d[1] > r2 || std::fabs(d[2]) > p.cluster_angle) continue;
     sw += s.w[i];
     for (int a = 0; a < 3; ++a)

@@ -101,7 +101,7 @@ bool draw_from_goal_pair(const FieldModel& f, const LocalizationPercepts& obs, P
 }  // namespace
 
 bool pose_from_percepts(const LocalizationParams& p, const FieldModel& f, const LocalizationPercepts& obs, Rng* rng,
-                        Pose2* out) {
+                        Pose2* out, const double* facing) {
   double pts[8][4];
   const int n_id = identified_points(f, obs, rng, pts);
   bool goal_pair = false;
@@ -118,7 +118,8 @@ bool pose_from_percepts(const LocalizationParams& p, const FieldModel& f, const 
   if (obs.has_circle) gens[n_gens++] = kCircle;
   if (n_gens == 0) return false;
   Pose2 q;
-  switch (gens[static_cast<int>(rng->uniform() * n_gens)]) {
+  const int gen = gens[static_cast<int>(rng->uniform() * n_gens)];
+  switch (gen) {
     case kPair: {
       const int a = static_cast<int>(rng->uniform() * n_id);
       int b = static_cast<int>(rng->uniform() * (n_id - 1));
@@ -155,6 +156,11 @@ bool pose_from_percepts(const LocalizationParams& p, const FieldModel& f, const 
       break;
     }
   }
+  // Corners and the circle look the same from the field's mirror image: they cannot say which way round
+  // the robot is, so the draw keeps the side the filter already believes (a jump of half a turn needs a
+  // beacon or a goal post, whose colours tell the halves apart).
+  if (facing && (gen == kCorner || gen == kCircle) && std::fabs(wrap_angle(q.theta - *facing)) > 0.5 * kPi)
+    q = Pose2{-q.x, -q.y, wrap_angle(q.theta + kPi)};
   q.x += p.reset_pos_sigma * rng->normal();
   q.y += p.reset_pos_sigma * rng->normal();
   q.theta = wrap_angle(q.theta + p.reset_rot_sigma * rng->normal());
@@ -164,7 +170,8 @@ bool pose_from_percepts(const LocalizationParams& p, const FieldModel& f, const 
 }
 
 int sensor_reset(const LocalizationParams& p, const FieldModel& f, const LineDistanceTables& t,
-                 const LocalizationPercepts& obs, const PerceptEvaluator& eval, int count, SampleSet* s, Rng* rng) {
+                 const LocalizationPercepts& obs, const PerceptEvaluator& eval, int count, SampleSet* s, Rng* rng,
+                 const double* facing) {
   int replaced = 0;
   for (int k = 0; k < count && s->n > 0; ++k) {
     Pose2 best;
@@ -172,7 +179,7 @@ int sensor_reset(const LocalizationParams& p, const FieldModel& f, const LineDis
     bool any = false;
     for (int c = 0; c < p.reset_candidates; ++c) {
       Pose2 q;
-      if (!pose_from_percepts(p, f, obs, rng, &q)) continue;
+      if (!pose_from_percepts(p, f, obs, rng, &q, facing)) continue;
       const double ll = eval.likelihood(p, f, t, q);
       if (!any || ll > best_ll) best = q, best_ll = ll, any = true;
     }

@@ -23,121 +23,132 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// wrap_angle for the small multiples of 2 pi a heading difference can be off by.
-inline double fast_wrap(double a) {
-  while (a > kPi) a -= 2 * kPi;
-  while (a <= -kPi) a += 2 * kPi;
-  return a;
-}
-
 double clamp_sigma(double min_sigma, double rel, double range) { return std::max(min_sigma, rel * range); }
-
-// The model point (and heading) of candidate j of a landmark's kind; false when it does not apply.
-bool model_point(const FieldModel& f, int kind, char type, int j, double* x, double* y, double* heading) {
-  switch (kind) {
-    case 0:
-      if (f.corners[j].type != type) return false;
-      *x = f.corners[j].x, *y = f.corners[j].y, *heading = f.corners[j].heading;
-      return true;
-    case 1:
-      *x = 0, *y = 0, *heading = kPi / 2;
-      return true;
-    case 2:
-      if (f.posts[j].color != static_cast<int>(type)) return false;
-      *x = f.posts[j].x, *y = f.posts[j].y, *heading = 0;
-      return true;
-    default:
-      *x = f.beacons[j].x, *y = f.beacons[j].y, *heading = 0;
-      return true;
-  }
-}
 
 }  // namespace
 
-bool PerceptEvaluator::add_mark(const LocalizationParams& p, double x, double y, double heading, int kind, int first,
-                                int last, bool half_turn, char type) {
-  const double r = std::hypot(x, y);
-  if (!(r <= p.max_range) || first >= last || n_marks_ >= kMaxLandmarks) return false;
-  const double ux = r > 0 ? x / r : 1.0, uy = r > 0 ? y / r : 0.0;
-  marks_[n_marks_++] = Landmark{x, y, ux, uy, 1.0 / clamp_sigma(p.range_sigma_min, p.range_sigma_rel, r),
-                                1.0 / (std::max(r, p.range_sigma_min) * p.bearing_sigma), heading, kind, first, last,
-                                half_turn, type};
-  return true;
+void PerceptEvaluator::add_candidate(double x, double y, double heading) {
+  if (n_cand_ < kMaxCandidates) cand_[n_cand_++] = Candidate{x, y, heading};
 }
 
+// Adds the landmark whose candidates were added since the last mark (dropped when out of range or
+// without candidates).
+void PerceptEvaluator::add_mark(const LocalizationParams& p, double x, double y, double heading, bool oriented,
+                                bool half_turn, bool coloured) {
+  const int first = n_marks_ > 0 ? marks_[n_marks_ - 1].last : 0;
+  const double r = std::hypot(x, y);
+  if (!(r <= p.max_range) || first >= n_cand_ || n_marks_ >= kMaxLandmarks) {
+    n_cand_ = first;
+    return;
+  }
+  const double ux = r > 0 ? x / r : 1.0, uy = r > 0 ? y / r : 0.0;
+  marks_[n_marks_++] = Landmark{x, y, ux, uy, 1.0 / clamp_sigma(p.range_sigma_min, p.range_sigma_rel, r),
+                                1.0 / (std::max(r, p.range_sigma_min) * p.bearing_sigma), heading, first, n_cand_,
+                                oriented, half_turn, coloured};
+  n_coloured_ += coloured ? 1 : 0;
+}
+
+// Everything that does not depend on the sample's pose, once per frame: line points and their sigmas
+// grouped by line (a line's orientation on the field is decided once per line), and each landmark's
+// model candidates (a corner's of its type, a post's of its goal's colour, a beacon's by its bands).
 void PerceptEvaluator::prepare(const LocalizationParams& p, const FieldModel& f, const LocalizationPercepts& obs) {
   if (mixture_outlier_ != p.outlier) {
     for (int k = 0; k < kMixtureSize; ++k)
       mixture_[k] = p.outlier + (1.0 - p.outlier) * std::exp(-0.5 * (k + 0.5) * (kMaxZ2 / kMixtureSize));
     mixture_outlier_ = p.outlier;
   }
-  n_points_ = n_marks_ = 0;
+  n_lines_ = n_points_ = n_marks_ = n_cand_ = n_coloured_ = 0;
   for (int i = 0; i < obs.n_lines; ++i) {
     const FieldSegment& l = obs.lines[i];
     const double dir = std::atan2(l.y2 - l.y1, l.x2 - l.x1);
+    SeenLine& line = lines_[n_lines_];
+    line = SeenLine{std::cos(dir), std::sin(dir), n_points_, n_points_};
     for (int k = 0; k < p.line_points && n_points_ < kMaxPoints; ++k) {
       const double t = (k + 0.5) / p.line_points;
       const double x = l.x1 + t * (l.x2 - l.x1), y = l.y1 + t * (l.y2 - l.y1);
       const double r = std::hypot(x, y);
       if (!(r <= p.max_range)) continue;
-      points_[n_points_++] = LinePoint{x, y, 1.0 / clamp_sigma(p.line_sigma_min, p.line_sigma_rel, r), std::cos(dir),
-                                       std::sin(dir)};
+      points_[n_points_++] = LinePoint{x, y, 1.0 / clamp_sigma(p.line_sigma_min, p.line_sigma_rel, r)};
     }
+    line.last = n_points_;
+    if (line.last > line.first) ++n_lines_;
   }
   for (int i = 0; i < obs.n_corners; ++i) {
     const FieldCorner& c = obs.corners[i];
-    add_mark(p, c.x, c.y, c.heading, 0, 0, f.n_corners, c.type == 'X', c.type);
+    for (int j = 0; j < f.n_corners; ++j)
+      if (f.corners[j].type == c.type) add_candidate(f.corners[j].x, f.corners[j].y, f.corners[j].heading);
+    add_mark(p, c.x, c.y, c.heading, true, c.type == 'X', false);
   }
-  if (obs.has_circle) add_mark(p, obs.circle_x, obs.circle_y, obs.circle_heading, 1, 0, 1, true, 'C');
-  for (int i = 0; i < obs.n_posts; ++i)
-    add_mark(p, obs.posts[i].x, obs.posts[i].y, 0, 2, 0, f.n_posts, false, static_cast<char>(obs.posts[i].color));
+  if (obs.has_circle) {
+    add_candidate(0, 0, kPi / 2);
+    add_mark(p, obs.circle_x, obs.circle_y, obs.circle_heading, true, true, false);
+  }
+  for (int i = 0; i < obs.n_posts; ++i) {
+    for (int j = 0; j < f.n_posts; ++j)
+      if (f.posts[j].color == obs.posts[i].color) add_candidate(f.posts[j].x, f.posts[j].y, 0);
+    add_mark(p, obs.posts[i].x, obs.posts[i].y, 0, false, false, true);
+  }
   for (int i = 0; i < obs.n_beacons; ++i) {
     const FieldBeacon& b = obs.beacons[i];
     for (int j = 0; j < f.n_beacons; ++j)
       if (f.beacons[j].top == b.top && f.beacons[j].bottom == b.bottom) {
-        add_mark(p, b.x, b.y, 0, 3, j, j + 1, false, 'B');
+        add_candidate(f.beacons[j].x, f.beacons[j].y, 0);
         break;
       }
+    add_mark(p, b.x, b.y, 0, false, false, true);
   }
+}
+
+// Point landmarks are compared in the field frame: the seen point and its line of sight mapped to the
+// field once, then each candidate's difference split along the line of sight (range error) and across it
+// (bearing error times range), a rotation per landmark instead of one per candidate.
+inline double PerceptEvaluator::best_z2(const Landmark& m, const Pose2& pose, double c, double s, double inv_h2) const {
+  const double fx = pose.x + c * m.x - s * m.y, fy = pose.y + s * m.x + c * m.y;
+  const double vx = c * m.ux - s * m.uy, vy = s * m.ux + c * m.uy;
+  double best = 1e300;
+  for (int j = m.first; j < m.last; ++j) {
+    const Candidate& q = cand_[j];
+    const double ex = q.x - fx, ey = q.y - fy;
+    const double zr = (ex * vx + ey * vy) * m.inv_range_sigma;
+    const double zb = (ey * vx - ex * vy) * m.inv_across_sigma;
+    double z2 = zr * zr + zb * zb;
+    if (m.oriented && z2 < best) {
+      double dh = q.heading - pose.theta - m.heading;
+      dh = m.half_turn ? 0.5 * wrap_near(2.0 * dh) : wrap_near(dh);
+      z2 += dh * dh * inv_h2;
+    }
+    best = std::min(best, z2);
+  }
+  return best;
 }
 
 double PerceptEvaluator::likelihood(const LocalizationParams& p, const FieldModel& f, const LineDistanceTables& t,
                                     const Pose2& pose) const {
   const double c = std::cos(pose.theta), s = std::sin(pose.theta);
   double lik = f.on_carpet(pose.x, pose.y) ? 1.0 : p.off_field;
-  for (int i = 0; i < n_points_; ++i) {
-    const LinePoint& q = points_[i];
-    const double fx = pose.x + c * q.x - s * q.y, fy = pose.y + s * q.x + c * q.y;
+  for (int k = 0; k < n_lines_; ++k) {
+    const SeenLine& l = lines_[k];
     // The seen line's direction on the field: along x or along y.
-    const double ca = q.dir_c * c - q.dir_s * s, sa = q.dir_s * c + q.dir_c * s;
+    const double ca = l.dir_c * c - l.dir_s * s, sa = l.dir_s * c + l.dir_c * s;
     const int axis = std::fabs(ca) >= std::fabs(sa) ? 0 : 1;
-    const double z = t.distance(axis, fx, fy) * q.inv_sigma;
-    lik *= mixture(z * z);
-  }
-  // Point landmarks: the predicted robot-frame point against the seen one, the difference split along
-  // the line of sight (range error) and across it (bearing error times range): no trigonometry per candidate.
-  const double inv_h = 1.0 / p.heading_sigma;
-  for (int i = 0; i < n_marks_; ++i) {
-    const Landmark& m = marks_[i];
-    double best = 1e300;
-    for (int j = m.first; j < m.last; ++j) {
-      double mx, my, mh;
-      if (!model_point(f, m.kind, m.type, j, &mx, &my, &mh)) continue;
-      const double dx = mx - pose.x, dy = my - pose.y;
-      const double ex = c * dx + s * dy - m.x, ey = -s * dx + c * dy - m.y;
-      const double zr = (ex * m.ux + ey * m.uy) * m.inv_range_sigma;
-      const double zb = (ey * m.ux - ex * m.uy) * m.inv_across_sigma;
-      double z2 = zr * zr + zb * zb;
-      if (m.kind <= 1 && z2 < best) {
-        double dh = mh - pose.theta - m.heading;
-        dh = m.half_turn ? 0.5 * fast_wrap(2.0 * dh) : fast_wrap(dh);
-        z2 += dh * dh * inv_h * inv_h;
-      }
-      best = std::min(best, z2);
+    for (int i = l.first; i < l.last; ++i) {
+      const LinePoint& q = points_[i];
+      const double fx = pose.x + c * q.x - s * q.y, fy = pose.y + s * q.x + c * q.y;
+      const double z = t.distance(axis, fx, fy) * q.inv_sigma;
+      lik *= mixture(z * z);
     }
-    lik *= mixture(best);
   }
+  const double inv_h2 = 1.0 / (p.heading_sigma * p.heading_sigma);
+  for (int i = 0; i < n_marks_; ++i) lik *= mixture(best_z2(marks_[i], pose, c, s, inv_h2));
   return lik;
+}
+
+int PerceptEvaluator::coloured_agreeing(const Pose2& pose, double z_max) const {
+  const double c = std::cos(pose.theta), s = std::sin(pose.theta);
+  int n = 0;
+  for (int i = 0; i < n_marks_; ++i)
+    if (marks_[i].coloured && best_z2(marks_[i], pose, c, s, 0.0) <= z_max * z_max) ++n;
+  return n;
 }
 
 bool LineDistanceTables::build(const FieldModel& f, double grid_mm) {
@@ -167,13 +178,6 @@ bool LineDistanceTables::build(const FieldModel& f, double grid_mm) {
       }
   }
   return true;
-}
-
-float LineDistanceTables::distance(int axis, double x, double y) const {
-  int ix = static_cast<int>((x - x0_) * inv_cell_ + 0.5), iy = static_cast<int>((y - y0_) * inv_cell_ + 0.5);
-  ix = std::min(std::max(ix, 0), nx_ - 1);
-  iy = std::min(std::max(iy, 0), ny_ - 1);
-  return table_[axis & 1][static_cast<std::size_t>(iy) * nx_ + ix];
 }
 
 double percept_log_likelihood(const LocalizationParams& p, const FieldModel& f, const LineDistanceTables& t,

@@ -84,7 +84,7 @@ TEST(LocalizationMotion, NoiseGrowsWithTheMotion) {
   auto spread = [&](const Pose2& delta) {
     SampleSet s;
     s.resize(2000);
-    motion_update(p, delta, &s, &rng);
+    motion_update(p, delta, 0.0, &s, &rng);
     double mx = 0, vx = 0;
     for (int i = 0; i < s.n; ++i) mx += s.x[i];
     mx /= s.n;
@@ -96,6 +96,24 @@ TEST(LocalizationMotion, NoiseGrowsWithTheMotion) {
   EXPECT_NEAR(walk.first, 100, 2.0);
   EXPECT_NEAR(still.second, p.trans_floor, 0.5);
   EXPECT_NEAR(walk.second, p.trans_floor + p.trans_per_mm * 100, 1.0);
+}
+
+TEST(LocalizationMotion, AStuckShareStaysWhereItWas) {
+  LocalizationParams p;
+  Rng rng(5);
+  SampleSet s;
+  s.resize(4000);
+  motion_update(p, Pose2{200, 0, 1.0}, 0.25, &s, &rng);
+  int stayed = 0, moved = 0;
+  for (int i = 0; i < s.n; ++i) {
+    // Stuck: within a few floor sigmas of the start, heading unchanged; the others walked and turned.
+    if (std::hypot(s.x[i], s.y[i]) < 5 * p.trans_floor && std::fabs(s.theta[i]) < 5 * p.rot_floor) ++stayed;
+    if (std::fabs(s.x[i] - 200) < 5 * (p.trans_floor + p.trans_per_mm * 200 + p.trans_per_rad) &&
+        std::fabs(s.theta[i] - 1.0) < 5 * (p.rot_floor + p.rot_per_rad * 1.0 + p.rot_per_mm * 200))
+      ++moved;
+  }
+  EXPECT_NEAR(stayed / 4000.0, 0.25, 0.03);
+  EXPECT_EQ(stayed + moved, s.n);
 }
 
 TEST(LocalizationSensor, DistanceTablesKnowTheLines) {

@@ -35,6 +35,9 @@ struct LocalizationParams {
   double rot_per_mm = 0.0004;     // rad per mm travelled
   double trans_floor = 4.0;       // mm per update even standing still (pushes, slip)
   double rot_floor = 0.006;       // rad per update
+  double stuck_share = 0.1;       // share of the samples that, in an update with percepts, do not take the
+                                  // odometry's motion (only the floor's noise): a robot whose legs push against
+                                  // another robot (blocked, stuck) counts steps that do not move it, turns too
   // Sensor models (robot frame). Point landmarks: range error sigma = max(min, rel * range), bearing
   // sigma; lines: the distance of points of the seen line to the model's nearest line of the same
   // orientation, sigma = max(min, rel * range).
@@ -60,6 +63,16 @@ struct LocalizationParams {
                                    // a filter settled on a wrong pose (the field's mirror image) finds
                                    // its way out only through samples drawn from the percepts
   int reset_candidates = 6;        // poses drawn per replaced sample; the likeliest is kept
+  int mirror_guard = 1;            // 1: while the coloured landmarks last seen agreed with the estimate, a
+                                   // pose drawn from a corner or the centre circle (which the field's mirror
+                                   // image sees the same) is taken on the side of the estimate's heading
+                                   // (within 90 degrees): only a beacon or a goal post turns the estimate
+                                   // round. 0: either side, at random
+  double side_z = 3.0;             // sigmas within which a coloured landmark agrees with the estimate
+  double side_reset = 0.3;         // share replaced at least in a frame whose coloured landmarks mostly
+                                   // disagree with the estimate: one such term costs only a factor
+                                   // 1 / outlier among many that fit (the mirror image fits every line),
+                                   // so the mean likelihood hardly drops; the colours say it is lost
   double reset_pos_sigma = 60.0;   // mm, noise on a drawn pose
   double reset_rot_sigma = 0.06;   // rad
   // Estimate.
@@ -97,6 +110,8 @@ struct LocalizationResult {
   int cluster = 0;           // samples in the best cluster
   double likelihood = 0;     // mean per-term likelihood of this update (0 without percepts)
   double short_avg = 0, long_avg = 0;
+  bool side_confirmed = false;  // the estimate's side of the field's mirror image agrees with the coloured
+                                // landmarks last seen (the mirror guard applies)
 };
 
 enum class LocalizationStatus { Ok = 0, NotInitialised, BadParams, BadInput };
@@ -113,7 +128,11 @@ struct SampleSet {
 struct Rng {
   std::uint64_t s = 0x9E3779B97F4A7C15ull;
   explicit Rng(std::uint64_t seed = 1) { reseed(seed); }
-  void reseed(std::uint64_t seed) { s = seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull; if (!s) s = 1; }
+  void reseed(std::uint64_t seed) {
+    s = seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull;
+    if (!s) s = 1;
+    has_spare = false;
+  }
   std::uint64_t next() {
     s ^= s >> 12;
     s ^= s << 25;
@@ -121,7 +140,11 @@ struct Rng {
     return s * 0x2545F4914F6CDD1Dull;
   }
   double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1)
+  // Marsaglia's polar method: two normals per accepted pair, the second kept for the next call (the
+  // motion update draws three per sample; Box-Muller's log, sqrt and cos per draw were a fifth of an update).
   double normal();
+  bool has_spare = false;
+  double spare = 0;
 };
 
 // Distance (mm) from a field point to the nearest model line running along x (axis 0) or along y
@@ -129,7 +152,13 @@ struct Rng {
 class LineDistanceTables {
  public:
   bool build(const FieldModel& field, double grid_mm);
-  float distance(int axis, double x, double y) const;
+  // Inline: it is called for every line point of every sample (a call per lookup was a tenth of an update).
+  float distance(int axis, double x, double y) const {
+    int ix = static_cast<int>((x - x0_) * inv_cell_ + 0.5), iy = static_cast<int>((y - y0_) * inv_cell_ + 0.5);
+    ix = ix < 0 ? 0 : ix >= nx_ ? nx_ - 1 : ix;
+    iy = iy < 0 ? 0 : iy >= ny_ ? ny_ - 1 : iy;
+    return table_[axis & 1][static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(ix)];
+  }
   std::size_t bytes() const { return table_[0].size() * sizeof(std::uint16_t) * 2; }
 
  private:
@@ -142,10 +171,20 @@ class LineDistanceTables {
 
 // Wraps an angle to (-pi, pi].
 double wrap_angle(double a);
+// The same for an angle within a few turns of the range (a heading plus a step): no fmod.
+inline double wrap_near(double a) {
+  constexpr double kTwoPi = 6.283185307179586476925;
+  while (a > 0.5 * kTwoPi) a -= kTwoPi;
+  while (a <= -0.5 * kTwoPi) a += kTwoPi;
+  return a;
+}
 // The motion from odometry pose a to b, in a's robot frame (dx, dy, dtheta).
 Pose2 odometry_delta(const Pose2& a, const Pose2& b);
-// Moves every sample by `delta` (robot frame) with noise proportional to it (localization_motion.cc).
-void motion_update(const LocalizationParams& p, const Pose2& delta, SampleSet* s, Rng* rng);
+// Moves every sample by `delta` (robot frame) with noise proportional to it, except a share `stuck_share`
+// of them, drawn anew, which stay where they were (localization_motion.cc). The Localizer passes
+// p.stuck_share in frames with percepts and 0 in frames without: with nothing to test it against, the
+// stuck hypothesis would only drag the estimate towards standing still.
+void motion_update(const LocalizationParams& p, const Pose2& delta, double stuck_share, SampleSet* s, Rng* rng);
 // One frame's percepts prepared for evaluation at many poses: the robot-frame values that do not depend
 // on the pose (line points, ranges, bearings, sigmas), computed once per frame (localization_sensor.cc).
 class PerceptEvaluator {
@@ -153,15 +192,25 @@ class PerceptEvaluator {
   static constexpr int kMaxPoints = LocalizationPercepts::kMaxLines * 16;
   static constexpr int kMaxLandmarks = LocalizationPercepts::kMaxCorners + 1 + LocalizationPercepts::kMaxPosts +
                                        LocalizationPercepts::kMaxBeacons;
+  static constexpr int kMaxCandidates = kMaxLandmarks * FieldModel::kMaxCorners;
   void prepare(const LocalizationParams& p, const FieldModel& f, const LocalizationPercepts& obs);
   int terms() const { return n_points_ + n_marks_; }
   // The product of every term's mixture likelihood at `pose` (linear; at least outlier^terms).
   double likelihood(const LocalizationParams& p, const FieldModel& f, const LineDistanceTables& t,
                     const Pose2& pose) const;
+  // The coloured landmarks (goal posts, beacons) of the frame, and how many of them lie within
+  // `z_max` sigmas of where the field model puts them seen from `pose`: the percepts that tell the
+  // field from its mirror image.
+  int coloured() const { return n_coloured_; }
+  int coloured_agreeing(const Pose2& pose, double z_max) const;
 
  private:
+  struct SeenLine {
+    double dir_c, dir_s;  // the seen line's direction in the robot frame (cos, sin)
+    int first, last;      // its points [first, last)
+  };
   struct LinePoint {
-    double x, y, inv_sigma, dir_c, dir_s;  // robot frame mm, 1 / sigma, the line's direction (cos, sin)
+    double x, y, inv_sigma;  // robot frame mm, 1 / sigma
   };
   struct Landmark {
     double x, y;                 // robot frame, mm
@@ -169,13 +218,20 @@ class PerceptEvaluator {
     double inv_range_sigma;      // 1 / range sigma
     double inv_across_sigma;     // 1 / (range * bearing sigma): the bearing error as a distance across
     double heading;              // robot frame
-    int kind;         // 0 corner, 1 circle, 2 post, 3 beacon
-    int first, last;  // model candidates [first, last) in the kind's model list
-    bool half_turn;   // heading modulo pi
-    char type;        // corner type, or the post's colour
+    int first, last;             // its model candidates [first, last) in cand_
+    bool oriented;               // corners and the circle: their direction counts too
+    bool half_turn;              // heading modulo pi
+    bool coloured;               // a goal post or a beacon
   };
-  bool add_mark(const LocalizationParams& p, double x, double y, double heading, int kind, int first, int last,
-                bool half_turn, char type);
+  struct Candidate {
+    double x, y, heading;  // a model point of the landmark's kind (and type or colour), field frame
+  };
+  void add_mark(const LocalizationParams& p, double x, double y, double heading, bool oriented, bool half_turn,
+                bool coloured);
+  // The smallest squared normalised error of landmark m over its candidates, seen from the pose whose
+  // heading's cosine and sine are c, s.
+  double best_z2(const Landmark& m, const Pose2& pose, double c, double s, double inv_h2) const;
+  void add_candidate(double x, double y, double heading);
   // outlier + (1 - outlier) * exp(-z^2 / 2) tabulated over z^2 in [0, kMaxZ2): the per-term exp was a
   // sixth of an update. Built on the first prepare() and again only when `outlier` changes.
   static constexpr int kMixtureSize = 1024;
@@ -185,9 +241,11 @@ class PerceptEvaluator {
   }
   double mixture_[kMixtureSize] = {};
   double mixture_outlier_ = -1;  // the outlier share the table was built for (-1: not built)
-  int n_points_ = 0, n_marks_ = 0;
+  int n_lines_ = 0, n_points_ = 0, n_marks_ = 0, n_cand_ = 0, n_coloured_ = 0;
+  SeenLine lines_[LocalizationPercepts::kMaxLines];
   LinePoint points_[kMaxPoints];
   Landmark marks_[kMaxLandmarks];
+  Candidate cand_[kMaxCandidates];
 };
 
 // Log-likelihood of the percepts seen from `pose`, and the number of terms (a convenience for tests).
@@ -199,11 +257,14 @@ double sensor_update(const LocalizationParams& p, const FieldModel& f, const Lin
 // Low-variance (systematic) resampling into `scratch`, then swapped in; weights become 1/n.
 void resample_low_variance(SampleSet* s, SampleSet* scratch, Rng* rng);
 // A pose the percepts imply (one draw, with noise), false when they imply none (localization_reset.cc).
+// With `facing` (rad), a pose drawn from a corner or the circle alone is turned to its mirror image
+// (-x, -y, theta + pi), which sees them the same, when it faces more than 90 degrees away from `facing`.
 bool pose_from_percepts(const LocalizationParams& p, const FieldModel& f, const LocalizationPercepts& obs, Rng* rng,
-                        Pose2* out);
+                        Pose2* out, const double* facing = nullptr);
 // Replaces `count` random samples by the likeliest of reset_candidates drawn poses each; returns how many.
 int sensor_reset(const LocalizationParams& p, const FieldModel& f, const LineDistanceTables& t,
-                 const LocalizationPercepts& obs, const PerceptEvaluator& eval, int count, SampleSet* s, Rng* rng);
+                 const LocalizationPercepts& obs, const PerceptEvaluator& eval, int count, SampleSet* s, Rng* rng,
+                 const double* facing = nullptr);
 // Weighted mean and covariance of the best cluster (localization_estimate.cc); `cell` is scratch.
 void estimate_pose(const LocalizationParams& p, const FieldModel& f, const SampleSet& s, std::vector<double>* cell,
                    LocalizationResult* out);
@@ -235,6 +296,7 @@ class Localizer {
   Rng rng_;
   Pose2 last_odo_;
   bool have_odo_ = false, ready_ = false, lost_ = false;
+  bool side_confirmed_ = false;  // the last frame with coloured landmarks agreed with the estimate
   double short_avg_ = 0, long_avg_ = 0;
 };
 
