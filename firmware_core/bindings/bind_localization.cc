@@ -47,6 +47,7 @@ const DoubleParam kDoubles[] = {
     {"reset_rot_sigma", &cmdash::LocalizationParams::reset_rot_sigma},
     {"side_z", &cmdash::LocalizationParams::side_z},
     {"side_reset", &cmdash::LocalizationParams::side_reset},
+    {"side_lost", &cmdash::LocalizationParams::side_lost},
     {"cluster_radius", &cmdash::LocalizationParams::cluster_radius},
     {"cluster_angle", &cmdash::LocalizationParams::cluster_angle},
 };

@@ -69,6 +69,8 @@ struct LocalizationParams {
                                    // (within 90 degrees): only a beacon or a goal post turns the estimate
                                    // round. 0: either side, at random
   double side_z = 3.0;             // sigmas within which a coloured landmark agrees with the estimate
+  double side_lost = 0.5;          // a frame whose likelihood falls below this share of the long-term average
+                                   // withdraws the side's confirmation too (a kidnap: lost, either way round)
   double side_reset = 0.3;         // share replaced at least in a frame whose coloured landmarks mostly
                                    // disagree with the estimate: one such term costs only a factor
                                    // 1 / outlier among many that fit (the mirror image fits every line),
