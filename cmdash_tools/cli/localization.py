@@ -83,10 +83,15 @@ def localize_cmd(tables, run, out, start, force, as_json):
 @click.option("-o", "out", required=True, type=click.Path(file_okay=False), help="Report folder.")
 @click.option("--percepts", type=click.Choice(["vision", "truth"]), default="vision", show_default=True,
               help="Percepts from the onboard vision, or from the run's truth (a perfect vision: the filter alone).")
+@click.option("--false-lines", type=click.FloatRange(0.0, 20.0), default=0.0, show_default=True,
+              help="Add false lines to the percepts: this many per frame on average (Poisson).")
+@click.option("--blind", type=click.FloatRange(0.0, 0.9), default=0.0, show_default=True,
+              help="Drop every percept in 1 s stretches covering this share of the frames.")
+@click.option("--perturb-seed", type=int, default=0, show_default=True, help="Seed of --false-lines and --blind.")
 @force_option
 @json_option
 @run_command
-def eval_localization_cmd(tables, run, out, percepts, force, as_json):
+def eval_localization_cmd(tables, run, out, percepts, false_lines, blind, perturb_seed, force, as_json):
     """Localize RUN and score it against its truth: error over time, trajectory, recovery after each kidnap,
     beside dead reckoning, the filter with resetting off and the filter started anywhere."""
     from ..io.atomic import atomic_dir, check_output
@@ -101,9 +106,16 @@ def eval_localization_cmd(tables, run, out, percepts, force, as_json):
         perc = truth_percepts(r)
     else:
         perc = run_percepts(r, tables, lambda it: progress(it, "frames", length=len(it)))
+    perturbed = None
+    if false_lines > 0 or blind > 0:
+        from ..localize.perturb import perturb
+
+        perc, perturbed = perturb(perc, r.t, false_lines, blind, perturb_seed)
     log("localizing (4 filters) ...")
     ev = evaluate_run(r, perc)
     s = summary(r, ev, percepts)
+    if perturbed:
+        s["perturbation"] = perturbed
     rep = build_report(r, ev, s)
     with atomic_dir(out, force) as tmp:
         rep.write(tmp)
@@ -120,4 +132,9 @@ def eval_localization_cmd(tables, run, out, percepts, force, as_json):
         f"started anywhere, converged after {fmt(f['anywhere_converged_s'], '.1f')} s",
         f"  dead reckoning settled median {fmt(m['dead_reckoning']['settled']['median_mm'])} mm; "
         f"resetting off {fmt(m['no_resetting']['settled']['median_mm'])} mm",
+        f"  blocked (+3 s): largest error {fmt(m['mcl']['blocked_max_mm'])} mm {fmt(m['mcl']['blocked_max_deg'], '.1f')} deg; "
+        f"{m['mcl']['no_percept_frames']} frames without percepts (longest {m['mcl']['no_percept_longest_s']:.1f} s), "
+        f"largest settled error in them (+1 s) {fmt(m['mcl']['no_percept_max_mm'])} mm"
+        + (f"; perturbed: {perturbed['false_lines_added']} false lines, {perturbed['blind_frames']} blind frames"
+           if perturbed else ""),
         f"  report: {out}/index.html"])

@@ -13,7 +13,10 @@ Figures (mm, degrees, s):
 - recovery after each kidnap: the time from the kidnap until the error is under 300 mm and 20 degrees
   and stays there for 1 s (null: not within the run), and the share recovered within 3 s;
 - convergence when starting anywhere: the same measured from the start (before the first kidnap);
-- blocked stretches: the largest error during them and 3 s after.
+- blocked stretches: the largest error during them and 3 s after, leaving out the 5 s after a kidnap
+  (a kidnap can fall in or just after a blocked stretch; its error is the recovery's figure);
+- frames without percepts: how many, the longest stretch of them, and the largest settled error in
+  them and the 1 s after.
 """
 
 from __future__ import annotations
@@ -74,15 +77,41 @@ def score(run: Run, est: dict, truth: np.ndarray, events: list[list[str]]) -> di
         end = kid[n + 1] if n + 1 < len(kid) else None
         rec.append({"t": float(t[k]), "frame": run.set.frames[k].id, "recovery_s": recovery_time(t, pos, deg, k, end)})
     within = [r["recovery_s"] is not None and r["recovery_s"] <= RECOVER_WITHIN_S for r in rec]
-    blocked = np.array(["blocked" in e for e in events])
-    near_block = np.zeros(len(t), bool)
-    for i in np.flatnonzero(blocked):
-        near_block |= (t >= t[i]) & (t <= t[i] + 3.0)
-    return {"settled": _stats(pos, deg, settled_mask(t, kid)), "all": _stats(pos, deg, np.ones(len(t), bool)),
+    settled = settled_mask(t, kid)
+    after_kidnap = ~settled & (t - t[0] >= SETTLE_S)
+    near_block = _within(t, np.array(["blocked" in e for e in events]), 3.0) & ~after_kidnap
+    blind = est["terms"] == 0
+    near_blind = _within(t, blind, 1.0) & settled
+    return {"settled": _stats(pos, deg, settled), "all": _stats(pos, deg, np.ones(len(t), bool)),
             "kidnaps": rec, "recovered_within_3s": float(np.mean(within)) if within else None,
             "converged_s": recovery_time(t, pos, deg, 0, kid[0] if kid else None),
             "blocked_max_mm": float(pos[near_block].max()) if near_block.any() else None,
+            "blocked_max_deg": float(deg[near_block].max()) if near_block.any() else None,
+            "no_percept_frames": int(blind.sum()), "no_percept_longest_s": _longest(t, blind),
+            "no_percept_max_mm": float(pos[near_blind].max()) if near_blind.any() else None,
             "resets": int(est["resets"].sum()), "error_mm": pos, "error_deg": deg}
+
+
+def _within(t: np.ndarray, flags: np.ndarray, after_s: float) -> np.ndarray:
+    """Frames that are flagged or within `after_s` seconds after a flagged one."""
+    out = np.zeros(len(t), bool)
+    for i in np.flatnonzero(flags):
+        out |= (t >= t[i]) & (t <= t[i] + after_s)
+    return out
+
+
+def _longest(t: np.ndarray, flags: np.ndarray) -> float:
+    """The longest stretch of consecutive flagged frames (s, from the first to one frame past the last)."""
+    best, start = 0.0, None
+    step = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    for i, f in enumerate(flags):
+        if f and start is None:
+            start = i
+        if start is not None and (not f or i == len(t) - 1):
+            last = i - 1 if not f else i
+            best = max(best, float(t[last] - t[start]) + step)
+            start = None
+    return best
 
 
 def evaluate_run(run: Run, percepts: list[dict], params: dict | None = None) -> dict:

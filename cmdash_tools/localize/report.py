@@ -43,9 +43,15 @@ def build_report(run, ev: dict, summary: dict) -> Report:
     for name, sc in ev["scores"].items():
         s = sc["settled"]
         rows.append([STYLE[name][1], s["median_mm"], s["p90_mm"], s["median_deg"], s["p90_deg"],
-                     sc["recovered_within_3s"], sc["converged_s"], sc["blocked_max_mm"], sc["resets"]])
+                     sc["recovered_within_3s"], sc["converged_s"], sc["blocked_max_mm"], sc["blocked_max_deg"],
+                     sc["no_percept_max_mm"], sc["resets"]])
     rep.table(["filter", "median mm", "p90 mm", "median deg", "p90 deg", "kidnaps recovered <= 3 s",
-               "converged s", "blocked max mm", "resets"], rows, "Settled error (targets: 80 mm, 3 deg; p90 200 mm, 8 deg)")
+               "converged s", "blocked max mm", "blocked max deg", "no percepts max mm", "resets"], rows,
+              "Settled error (targets: 80 mm, 3 deg; p90 200 mm, 8 deg)")
+    if summary.get("perturbation"):
+        pt = summary["perturbation"]
+        rep.text(f"Percepts perturbed: {pt['false_lines_added']} false lines added ({pt['false_lines_per_frame']:g} per "
+                 f"frame), {pt['blind_frames']} frames blinded (1 s stretches, share {pt['blind_share']:g}).")
     rep.table(["figure", "value", "target", "met"],
               [[k, f[k], summary["targets"][k], summary["targets_met"][k]] for k in f], "Issue 16 targets")
     fig = new_figure(10, 5.5)
@@ -59,6 +65,9 @@ def build_report(run, ev: dict, summary: dict) -> Report:
             ax.axvline(t[k], color="r", ls="--", lw=0.8)
         if blocked.any():
             ax.fill_between(t, 0, 1, where=blocked, color="k", alpha=0.12, transform=ax.get_xaxis_transform())
+        blind = ev["estimates"]["mcl"]["terms"] == 0
+        if blind.any():
+            ax.fill_between(t, 0, 0.04, where=blind, color="tab:purple", alpha=0.6, transform=ax.get_xaxis_transform())
     ax1.set_yscale("log")
     ax1.set_ylim(5, 1e4)
     ax1.axhline(300, color="k", lw=0.5)
@@ -66,7 +75,7 @@ def build_report(run, ev: dict, summary: dict) -> Report:
     ax2.set_ylim(0, 180)
     ax2.axhline(20, color="k", lw=0.5)
     ax2.set_ylabel("heading error (deg)")
-    ax2.set_xlabel("time (s); red: kidnaps, grey: blocked")
+    ax2.set_xlabel("time (s); red: kidnaps, grey: blocked, purple strip: frames without percepts")
     ax1.legend(fontsize=8, loc="upper right")
     rep.figure(fig, "error.png", "Position and heading error over time")
     fig = new_figure(10, 7)

@@ -28,6 +28,7 @@ const DoubleParam kDoubles[] = {
     {"trans_floor", &cmdash::LocalizationParams::trans_floor},
     {"rot_floor", &cmdash::LocalizationParams::rot_floor},
     {"stuck_share", &cmdash::LocalizationParams::stuck_share},
+    {"stuck_stay", &cmdash::LocalizationParams::stuck_stay},
     {"range_sigma_rel", &cmdash::LocalizationParams::range_sigma_rel},
     {"range_sigma_min", &cmdash::LocalizationParams::range_sigma_min},
     {"bearing_sigma", &cmdash::LocalizationParams::bearing_sigma},

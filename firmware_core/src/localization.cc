@@ -48,6 +48,7 @@ void SampleSet::resize(int count) {
   y.assign(k, 0.0);
   theta.assign(k, 0.0);
   w.assign(k, count > 0 ? 1.0 / count : 0.0);
+  stuck.assign(k, 0);
 }
 
 double Rng::normal() {
@@ -82,7 +83,7 @@ Pose2 odometry_delta(const Pose2& a, const Pose2& b) {
 Localizer::Localizer(const LocalizationParams& params, const FieldModel& field) : p_(params), f_(field) {}
 
 static bool params_ok(const LocalizationParams& p) {
-  const double v[] = {p.trans_per_mm, p.trans_per_rad, p.rot_per_rad, p.rot_per_mm, p.trans_floor, p.rot_floor, p.stuck_share,
+  const double v[] = {p.trans_per_mm, p.trans_per_rad, p.rot_per_rad, p.rot_per_mm, p.trans_floor, p.rot_floor, p.stuck_share, p.stuck_stay,
                       p.range_sigma_rel, p.range_sigma_min, p.bearing_sigma, p.heading_sigma, p.line_sigma_rel,
                       p.line_sigma_min, p.max_range, p.outlier, p.off_field, p.grid_mm, p.alpha_short,
                       p.alpha_long, p.reset_gain, p.max_reset, p.reset_floor, p.reset_pos_sigma, p.reset_rot_sigma, p.side_z, p.side_reset, p.side_lost,
@@ -90,7 +91,7 @@ static bool params_ok(const LocalizationParams& p) {
   for (double x : v)
     if (!std::isfinite(x) || x < 0) return false;
   return p.samples >= 1 && p.samples <= 100000 && p.line_points >= 1 && p.line_points <= 16 &&
-         p.reset_candidates >= 1 && p.stuck_share <= 1 && p.side_reset <= 1 && (p.mirror_guard == 0 || p.mirror_guard == 1) && p.reset_candidates <= 64 && p.grid_mm >= 5 && p.outlier < 1 &&
+         p.reset_candidates >= 1 && p.stuck_share <= 1 && p.stuck_stay <= 1 && p.side_reset <= 1 && (p.mirror_guard == 0 || p.mirror_guard == 1) && p.reset_candidates <= 64 && p.grid_mm >= 5 && p.outlier < 1 &&
          p.max_reset <= 1 && p.reset_floor <= p.max_reset && p.alpha_short <= 1 && p.alpha_long <= 1 && p.range_sigma_min > 0 &&
          p.bearing_sigma > 0 && p.heading_sigma > 0 && p.line_sigma_min > 0 && p.cluster_radius > 0 &&
          p.cluster_angle > 0;
@@ -118,6 +119,7 @@ void Localizer::reset_to(const Pose2& pose, double pos_sigma, double rot_sigma) 
     s_.y[i] = pose.y + pos_sigma * rng_.normal();
     s_.theta[i] = wrap_angle(pose.theta + rot_sigma * rng_.normal());
     s_.w[i] = 1.0 / s_.n;
+    s_.stuck[i] = 0;
   }
   short_avg_ = long_avg_ = 0;
   lost_ = false;
@@ -131,6 +133,7 @@ void Localizer::reset_uniform() {
     s_.y[i] = (2 * rng_.uniform() - 1) * hy;
     s_.theta[i] = (2 * rng_.uniform() - 1) * kPi;
     s_.w[i] = 1.0 / s_.n;
+    s_.stuck[i] = 0;
   }
   short_avg_ = long_avg_ = 0;
   lost_ = true;

@@ -1,7 +1,8 @@
 // Motion update: every sample moves by the odometry difference, in its own heading, with Gaussian
 // noise whose sigma grows with the distance travelled and the angle turned (a walk's slip is
-// proportional to how far it walks), plus a floor per update for pushes the odometry cannot see. A share
-// of the samples (stuck_share, drawn anew each update) stays where it was: the robot may be blocked.
+// proportional to how far it walks), plus a floor per update for pushes the odometry cannot see. Stuck
+// samples (they become so with chance stuck_share, stay so with stuck_stay) stay where they were: the
+// robot may be blocked, and being blocked lasts.
 #include <cmath>
 
 #include "cmdash/localization.h"
@@ -15,7 +16,8 @@ void motion_update(const LocalizationParams& p, const Pose2& delta, double stuck
   const double sr = p.rot_floor + p.rot_per_rad * turn + p.rot_per_mm * dist;
   for (int i = 0; i < s->n; ++i) {
     // A stuck sample stands for "the legs moved, the robot did not": only the floor's noise.
-    const bool stuck = stuck_share > 0 && rng->uniform() < stuck_share;
+    const bool stuck = s->stuck[i] ? rng->uniform() < p.stuck_stay : stuck_share > 0 && rng->uniform() < stuck_share;
+    s->stuck[i] = stuck ? 1 : 0;
     const double dx = stuck ? p.trans_floor * rng->normal() : delta.x + st * rng->normal();
     const double dy = stuck ? p.trans_floor * rng->normal() : delta.y + st * rng->normal();
     const double da = stuck ? p.rot_floor * rng->normal() : delta.theta + sr * rng->normal();

@@ -20,12 +20,14 @@ void resample_low_variance(SampleSet* s, SampleSet* scratch, Rng* rng) {
     scratch->y[i] = s->y[j];
     scratch->theta[i] = s->theta[j];
     scratch->w[i] = 1.0 / n;
+    scratch->stuck[i] = s->stuck[j];
     pointer += step;
   }
   s->x.swap(scratch->x);
   s->y.swap(scratch->y);
   s->theta.swap(scratch->theta);
   s->w.swap(scratch->w);
+  s->stuck.swap(scratch->stuck);
 }
 
 }  // namespace cmdash

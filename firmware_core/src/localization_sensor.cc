@@ -131,12 +131,17 @@ double PerceptEvaluator::likelihood(const LocalizationParams& p, const FieldMode
     // The seen line's direction on the field: along x or along y.
     const double ca = l.dir_c * c - l.dir_s * s, sa = l.dir_s * c + l.dir_c * s;
     const int axis = std::fabs(ca) >= std::fabs(sa) ? 0 : 1;
+    // One term per seen line, not per point: a false line is one error, and its points' errors are not
+    // independent (point terms made a false line cost outlier^line_points, which let one false line
+    // outweigh every landmark).
+    double z2 = 0;
     for (int i = l.first; i < l.last; ++i) {
       const LinePoint& q = points_[i];
       const double fx = pose.x + c * q.x - s * q.y, fy = pose.y + s * q.x + c * q.y;
       const double z = t.distance(axis, fx, fy) * q.inv_sigma;
-      lik *= mixture(z * z);
+      z2 += z * z;
     }
+    lik *= mixture(z2);
   }
   const double inv_h2 = 1.0 / (p.heading_sigma * p.heading_sigma);
   for (int i = 0; i < n_marks_; ++i) lik *= mixture(best_z2(marks_[i], pose, c, s, inv_h2));

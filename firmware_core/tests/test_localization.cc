@@ -114,6 +114,16 @@ TEST(LocalizationMotion, AStuckShareStaysWhereItWas) {
   }
   EXPECT_NEAR(stayed / 4000.0, 0.25, 0.03);
   EXPECT_EQ(stayed + moved, s.n);
+  // Being stuck lasts: with no new entries, stuck_stay of the stuck samples stand still again.
+  int flagged = 0;
+  for (int i = 0; i < s.n; ++i) flagged += s.stuck[i];
+  EXPECT_EQ(flagged, stayed);
+  const SampleSet before = s;
+  motion_update(p, Pose2{200, 0, 1.0}, 0.0, &s, &rng);
+  int still = 0;
+  for (int i = 0; i < s.n; ++i)
+    still += before.stuck[i] && std::hypot(s.x[i] - before.x[i], s.y[i] - before.y[i]) < 5 * p.trans_floor;
+  EXPECT_NEAR(static_cast<double>(still) / stayed, p.stuck_stay, 0.06);
 }
 
 TEST(LocalizationSensor, DistanceTablesKnowTheLines) {

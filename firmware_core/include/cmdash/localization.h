@@ -35,9 +35,11 @@ struct LocalizationParams {
   double rot_per_mm = 0.0004;     // rad per mm travelled
   double trans_floor = 4.0;       // mm per update even standing still (pushes, slip)
   double rot_floor = 0.006;       // rad per update
-  double stuck_share = 0.1;       // share of the samples that, in an update with percepts, do not take the
-                                  // odometry's motion (only the floor's noise): a robot whose legs push against
-                                  // another robot (blocked, stuck) counts steps that do not move it, turns too
+  double stuck_share = 0.1;       // chance per update with percepts that a sample becomes stuck: it no longer
+                                  // takes the odometry's motion (only the floor's noise). A robot whose legs
+                                  // push against another robot counts steps that do not move it, turns too
+  double stuck_stay = 0.8;        // chance per update that a stuck sample stays stuck: being blocked lasts
+                                  // (a fresh draw each update let the samples lag only one frame's motion)
   // Sensor models (robot frame). Point landmarks: range error sigma = max(min, rel * range), bearing
   // sigma; lines: the distance of points of the seen line to the model's nearest line of the same
   // orientation, sigma = max(min, rel * range).
@@ -108,7 +110,7 @@ struct LocalizationResult {
   Pose2 pose;
   double cov[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};  // x, y, theta (mm^2, mm rad, rad^2)
   int resets = 0;            // samples replaced by sensor resetting in this update
-  int terms = 0;             // measurement terms used (line points, landmarks)
+  int terms = 0;             // measurement terms used (one per seen line, one per landmark)
   int cluster = 0;           // samples in the best cluster
   double likelihood = 0;     // mean per-term likelihood of this update (0 without percepts)
   double short_avg = 0, long_avg = 0;
@@ -123,6 +125,7 @@ const char* localization_status_name(LocalizationStatus s);
 struct SampleSet {
   int n = 0;
   std::vector<double> x, y, theta, w;
+  std::vector<unsigned char> stuck;  // 1: the sample's robot is not moving, whatever odometry says
   void resize(int count);
 };
 
@@ -182,10 +185,11 @@ inline double wrap_near(double a) {
 }
 // The motion from odometry pose a to b, in a's robot frame (dx, dy, dtheta).
 Pose2 odometry_delta(const Pose2& a, const Pose2& b);
-// Moves every sample by `delta` (robot frame) with noise proportional to it, except a share `stuck_share`
-// of them, drawn anew, which stay where they were (localization_motion.cc). The Localizer passes
-// p.stuck_share in frames with percepts and 0 in frames without: with nothing to test it against, the
-// stuck hypothesis would only drag the estimate towards standing still.
+// Moves every sample by `delta` (robot frame) with noise proportional to it, except the stuck ones, which
+// stay where they were (localization_motion.cc). A moving sample becomes stuck with chance `stuck_share`,
+// a stuck one stays so with chance p.stuck_stay. The Localizer passes p.stuck_share in frames with
+// percepts and 0 in frames without: with nothing to test it against, a new stuck hypothesis would only
+// drag the estimate towards standing still.
 void motion_update(const LocalizationParams& p, const Pose2& delta, double stuck_share, SampleSet* s, Rng* rng);
 // One frame's percepts prepared for evaluation at many poses: the robot-frame values that do not depend
 // on the pose (line points, ranges, bearings, sigmas), computed once per frame (localization_sensor.cc).
@@ -196,7 +200,7 @@ class PerceptEvaluator {
                                        LocalizationPercepts::kMaxBeacons;
   static constexpr int kMaxCandidates = kMaxLandmarks * FieldModel::kMaxCorners;
   void prepare(const LocalizationParams& p, const FieldModel& f, const LocalizationPercepts& obs);
-  int terms() const { return n_points_ + n_marks_; }
+  int terms() const { return n_lines_ + n_marks_; }  // one per seen line, one per landmark
   // The product of every term's mixture likelihood at `pose` (linear; at least outlier^terms).
   double likelihood(const LocalizationParams& p, const FieldModel& f, const LineDistanceTables& t,
                     const Pose2& pose) const;
