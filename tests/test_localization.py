@@ -77,6 +77,52 @@ def test_filter_tracks_and_starts_anywhere(rng):
     assert math.hypot(r["pose"][0] - truth[0], r["pose"][1] - truth[1]) < 60
 
 
+def _blocked_on_corners(params):
+    """A robot that stands still while its odometry walks 25 mm and turns 0.08 rad per frame (blocked),
+    seeing only corners (the same from the field's mirror image). Frames at the true pose and at the
+    mirror image (-x, -y)."""
+    from cmdash_tools.localize.filter import Filter
+
+    truth = np.array([-1500.0, 500.0, 0.6])
+    flt = Filter(params, start=truth)
+    p = {**_ideal(truth), "posts": np.zeros((0, 3)), "beacons": np.zeros((0, 4))}
+    assert len(p["corners"]) >= 4
+    near = mirror = 0
+    odo = np.zeros(3)
+    for _ in range(60):
+        odo = odo + [25 * math.cos(odo[2]), 25 * math.sin(odo[2]), 0.08]
+        r = flt.step(odo, p)
+        near += math.hypot(r["pose"][0] - truth[0], r["pose"][1] - truth[1]) < 300
+        mirror += math.hypot(r["pose"][0] + truth[0], r["pose"][1] + truth[1]) < 500
+    return near, mirror
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_blocked_robot_keeps_its_side_of_the_mirror_image(seed):
+    # Without the stuck samples and without the mirror guard, corner resets jump to the mirror image.
+    assert _blocked_on_corners({"seed": seed, "stuck_share": 0.0, "mirror_guard": 0})[1] > 5
+    # The guard alone keeps the side; the stuck samples alone follow the robot that does not move.
+    assert _blocked_on_corners({"seed": seed, "stuck_share": 0.0})[1] == 0
+    assert _blocked_on_corners({"seed": seed, "mirror_guard": 0}) == (60, 0)
+
+
+def test_perturbation_adds_false_lines_and_blind_stretches():
+    from cmdash_tools.localize.perturb import perturb
+
+    t = np.arange(300) / 5.0
+    base = [{**_ideal([0.0, 0.0, 0.0]), "lines": np.array([[500.0, -300, 500, 300]])} for _ in t]
+    out, info = perturb(base, t, false_lines=2.0, blind=0.2, seed=4)
+    assert info["blind_frames"] == sum(p is None for p in out)
+    assert 0.2 <= info["blind_frames"] / len(t) < 0.3
+    seen = [p for p in out if p is not None]
+    added = sum(len(p["lines"]) - 1 for p in seen)
+    assert added == info["false_lines_added"] and abs(added / len(seen) - 2.0) < 0.3
+    assert all(np.array_equal(p["lines"][0], base[0]["lines"][0]) for p in seen)
+    again, _ = perturb(base, t, false_lines=2.0, blind=0.2, seed=4)
+    assert all((a is None and b is None) or np.array_equal(a["lines"], b["lines"]) for a, b in zip(out, again))
+    assert perturb(base, t)[0] == base
+
+
 def test_filter_is_reproducible_and_refuses_bad_params():
     from cmdash_tools.localize.filter import Filter
 
@@ -174,6 +220,16 @@ def test_eval_localization_reports(short_run):
         assert k in s["figures"]
     for name in ("index.html", "error.png", "trajectory.png", "report.json"):
         assert (rep / name).is_file()
+    m = s["filters"]["mcl"]
+    for k in ("blocked_max_mm", "blocked_max_deg", "no_percept_frames", "no_percept_longest_s", "no_percept_max_mm"):
+        assert k in m
+    # Harder percepts: false lines and blind stretches, said in the summary.
+    r = run_cli(["eval", "localization", "--tables", tables, run, "-o", root / "r3", "--json", "--false-lines", "1",
+                 "--blind", "0.3"])
+    assert r.exit_code == 0, r.output
+    s3 = json.loads(r.stdout)
+    assert s3["perturbation"]["blind_frames"] >= 0.3 * s3["frames"] and s3["perturbation"]["false_lines_added"] > 0
+    assert s3["filters"]["mcl"]["no_percept_frames"] >= s3["perturbation"]["blind_frames"]
     # The filter with the truth's percepts beats dead reckoning on this run.
     r = run_cli(["eval", "localization", "--tables", tables, run, "-o", root / "r2", "--percepts", "truth", "--json"])
     s = json.loads(r.stdout)

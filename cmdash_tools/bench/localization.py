@@ -1,11 +1,14 @@
 """Bench suite "localization": one update of the core's Monte Carlo localization (motion and every
-percept of a busy frame) with 200 samples, through the binding. Target (issue 16): <= 0.2 ms per
-update on one core, i.e. >= 5,000 updates/s; the core's own figure without the binding's call is
-`cmdash_core_bench localization`.
+percept of a frame) with 200 samples, through the binding. Target (issue 16): <= 0.2 ms per update on
+one core, i.e. >= 5,000 updates/s. The core's own loop, without the binding's call, is
+`cmdash_core_bench localization`; both measure the same two frames:
 
-The frame: what a perfect vision sees from (1300, 0, 0) near the yellow penalty area, within 2 m:
-the penalty area's lines, the goal line and the sideline, the penalty area's corners, both yellow
-posts and the beacon at (1350, 1950) (a busy frame; most frames have fewer percepts).
+- "busy": what a perfect vision sees from (1300, 0, 0) near the yellow penalty area: the penalty area's
+  three lines, the goal line and the left sideline (5 lines), the penalty area's two L corners and the
+  centre's two X corners (within 1.5 m), both yellow posts and the beacon at (1350, 1950): 12 percepts,
+  more than the vision reports in 99 % of a rendered run's frames (the issue's "busier case");
+- "typical": two lines, one corner and one beacon from the same pose, about the 90th percentile of the
+  vision's percepts per frame on rendered runs (mean 1.3 lines, 0.5 corners, 0.3 posts, 0.3 beacons).
 """
 
 from __future__ import annotations
@@ -15,26 +18,32 @@ import numpy as np
 from . import Case, suite
 
 UPDATES = 200
+POSE = np.array([1300.0, 0.0])
 
 
 def busy_frame() -> dict:
-    pose = np.array([1300.0, 0.0])
     lines = np.array([[2050, -650, 2050, 650], [2050, 650, 2700, 650], [2050, -650, 2700, -650],
                       [2700, -1200, 2700, 1200], [300, 1800, 2700, 1800]], float)
-    lines[:, [0, 2]] -= pose[0]
-    corners = np.array([[0, 2050 - 1300, 650, -0.785398], [0, 2050 - 1300, -650, 0.785398]])
+    lines[:, [0, 2]] -= POSE[0]
+    # L corners (type 0) of the penalty area, the centre's X corners (type 2); headings in the robot frame.
+    corners = np.array([[0, 2050 - 1300, 650, -0.785398], [0, 2050 - 1300, -650, 0.785398],
+                        [2, -1300, 180, 1.570796], [2, -1300, -180, 1.570796]])
     posts = np.array([[1, 2712.5 - 1300, 410], [1, 2712.5 - 1300, -410]])
     beacons = np.array([[0, 1, 1350 - 1300, 1950]], float)
     return {"lines": np.ascontiguousarray(lines), "corners": corners, "circle": np.zeros(0), "posts": posts,
             "beacons": beacons}
 
 
-@suite("localization")
-def cases() -> list[Case]:
+def typical_frame() -> dict:
+    b = busy_frame()
+    return {"lines": np.ascontiguousarray(b["lines"][[0, 1]]), "corners": np.ascontiguousarray(b["corners"][:1]),
+            "circle": np.zeros(0), "posts": np.zeros((0, 3)), "beacons": b["beacons"]}
+
+
+def _case(name: str, frame: dict, detail: str) -> Case:
     from ..localize.filter import Filter
 
-    frame = busy_frame()
-    flt = Filter(start=[1300.0, 0.0, 0.0])
+    flt = Filter(start=[POSE[0], POSE[1], 0.0])
     k = [0]
 
     def run():
@@ -43,5 +52,13 @@ def cases() -> list[Case]:
             flt.step([0.1 * k[0], 0.0, 0.0], frame)
         return UPDATES
 
-    return [Case("localization update, 200 samples (core via binding)", run, unit="updates/s", target_rate=5000.0,
-                 notes={"detail": "motion + 5 lines, 2 corners, 2 posts, 1 beacon per update"})]
+    return Case(name, run, unit="updates/s", target_rate=5000.0, notes={"detail": detail})
+
+
+@suite("localization")
+def cases() -> list[Case]:
+    return [_case("localization update, 200 samples, busy frame (core via binding)", busy_frame(),
+                  "motion + 5 lines, 4 corners, 2 posts, 1 beacon per update; the core's own loop: "
+                  "cmdash_core_bench localization"),
+            _case("localization update, 200 samples, typical frame (core via binding)", typical_frame(),
+                  "motion + 2 lines, 1 corner, 1 beacon per update")]
