@@ -156,30 +156,60 @@ int PerceptEvaluator::coloured_agreeing(const Pose2& pose, double z_max) const {
   return n;
 }
 
+namespace {
+
+// Distance from (x, y) to the nearest model line along `axis` (or the centre circle), mm.
+double nearest_line(const FieldModel& f, int axis, double x, double y) {
+  double best = std::fabs(std::hypot(x, y) - f.circle_radius);
+  for (int k = 0; k < f.n_segments; ++k) {
+    const FieldSegment& g = f.segments[k];
+    const double dx = g.x2 - g.x1, dy = g.y2 - g.y1;
+    if ((std::fabs(dx) >= std::fabs(dy) ? 0 : 1) != axis) continue;
+    const double len2 = dx * dx + dy * dy;
+    double u = len2 > 0 ? ((x - g.x1) * dx + (y - g.y1) * dy) / len2 : 0;
+    u = std::min(1.0, std::max(0.0, u));
+    best = std::min(best, std::hypot(x - g.x1 - u * dx, y - g.y1 - u * dy));
+  }
+  return best;
+}
+
+// Whether every segment's mirror images about the x and the y axis are segments of the model too.
+bool symmetric(const FieldModel& f) {
+  auto has = [&](double x1, double y1, double x2, double y2) {
+    for (int k = 0; k < f.n_segments; ++k) {
+      const FieldSegment& g = f.segments[k];
+      const double e1 = std::fabs(g.x1 - x1) + std::fabs(g.y1 - y1) + std::fabs(g.x2 - x2) + std::fabs(g.y2 - y2);
+      const double e2 = std::fabs(g.x1 - x2) + std::fabs(g.y1 - y2) + std::fabs(g.x2 - x1) + std::fabs(g.y2 - y1);
+      if (std::min(e1, e2) < 1.0) return true;
+    }
+    return false;
+  };
+  for (int k = 0; k < f.n_segments; ++k) {
+    const FieldSegment& g = f.segments[k];
+    if (!has(-g.x1, g.y1, -g.x2, g.y2) || !has(g.x1, -g.y1, g.x2, -g.y2)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 bool LineDistanceTables::build(const FieldModel& f, double grid_mm) {
   if (!(grid_mm >= 5)) return false;
   cell_ = grid_mm;
   inv_cell_ = 1.0 / grid_mm;
-  x0_ = -(f.half_length + f.carpet_margin + 200.0);
-  y0_ = -(f.half_width + f.carpet_margin + 200.0);
-  nx_ = static_cast<int>(std::ceil(-2 * x0_ / cell_)) + 1;
-  ny_ = static_cast<int>(std::ceil(-2 * y0_ / cell_)) + 1;
+  quadrant_ = symmetric(f);
+  const double hx = f.half_length + f.carpet_margin + 200.0, hy = f.half_width + f.carpet_margin + 200.0;
+  x0_ = quadrant_ ? 0.0 : -hx;
+  y0_ = quadrant_ ? 0.0 : -hy;
+  nx_ = static_cast<int>(std::ceil((hx - x0_) / cell_)) + 1;
+  ny_ = static_cast<int>(std::ceil((hy - y0_) / cell_)) + 1;
   for (int axis = 0; axis < 2; ++axis) {
-    table_[axis].assign(static_cast<std::size_t>(nx_) * ny_, 0);
+    table_[axis].assign(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_), 0);
     for (int iy = 0; iy < ny_; ++iy)
       for (int ix = 0; ix < nx_; ++ix) {
-        const double x = x0_ + ix * cell_, y = y0_ + iy * cell_;
-        double best = std::fabs(std::hypot(x, y) - f.circle_radius);
-        for (int k = 0; k < f.n_segments; ++k) {
-          const FieldSegment& g = f.segments[k];
-          const double dx = g.x2 - g.x1, dy = g.y2 - g.y1;
-          if ((std::fabs(dx) >= std::fabs(dy) ? 0 : 1) != axis) continue;
-          const double len2 = dx * dx + dy * dy;
-          double u = len2 > 0 ? ((x - g.x1) * dx + (y - g.y1) * dy) / len2 : 0;
-          u = std::min(1.0, std::max(0.0, u));
-          best = std::min(best, std::hypot(x - g.x1 - u * dx, y - g.y1 - u * dy));
-        }
-        table_[axis][static_cast<std::size_t>(iy) * nx_ + ix] = static_cast<std::uint16_t>(std::min(best + 0.5, 65535.0));
+        const double d = nearest_line(f, axis, x0_ + ix * cell_, y0_ + iy * cell_);
+        table_[axis][static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(ix)] =
+            static_cast<std::uint16_t>(std::min(d + 0.5, 65535.0));
       }
   }
   return true;

@@ -134,6 +134,27 @@ TEST(LocalizationSensor, DistanceTablesKnowTheLines) {
   EXPECT_LE(t.distance(1, 0, 1000), 15);
   EXPECT_LE(t.distance(0, 180, 0), 15);         // the circle counts for both
   EXPECT_LE(t.distance(1, 0, -180), 15);
+  // The 2005 field is symmetric about both axes: one quadrant is stored. A field that is not (one
+  // penalty area's front line missing) keeps the whole carpet; both answer like the lines themselves.
+  EXPECT_TRUE(t.quadrant());
+  FieldModel lop = field_2005();
+  for (int k = 0; k < lop.n_segments; ++k)
+    if (lop.segments[k].x1 == -2050.0f && lop.segments[k].x2 == -2050.0f) lop.segments[k] = lop.segments[--lop.n_segments];
+  LineDistanceTables u;
+  ASSERT_TRUE(u.build(lop, 20));
+  EXPECT_FALSE(u.quadrant());
+  EXPECT_LE(t.distance(1, -2050, 300), 15);
+  EXPECT_GT(u.distance(1, -2050, 300), 500);  // the goal line (x = -2700) or the halfway line is nearest
+  EXPECT_LE(u.distance(1, 2050, 300), 15);
+  Rng rng(4);
+  for (int k = 0; k < 200; ++k) {
+    const double x = (2 * rng.uniform() - 1) * 2900, y = (2 * rng.uniform() - 1) * 2000;
+    for (int axis = 0; axis < 2; ++axis) {
+      // The stored quadrant answers for the whole carpet, mirrored.
+      EXPECT_NEAR(t.distance(axis, x, y), t.distance(axis, -x, y), 0.5);
+      EXPECT_NEAR(t.distance(axis, x, y), t.distance(axis, x, -y), 0.5);
+    }
+  }
 }
 
 TEST(LocalizationSensor, TruePoseIsLikelierThanShiftedOnes) {

@@ -15,6 +15,7 @@
 // Every buffer is sized in init(); update() allocates nothing and throws nothing. docs/localization.md
 // describes the models and their parameters.
 #pragma once
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -153,12 +154,16 @@ struct Rng {
 };
 
 // Distance (mm) from a field point to the nearest model line running along x (axis 0) or along y
-// (axis 1); the centre circle counts for both. Tables of grid_mm cells over the carpet, built once.
+// (axis 1); the centre circle counts for both. Tables of grid_mm cells over the carpet, built once. A
+// field whose lines are symmetric about both axes (the 2005 field is) keeps only the quadrant x, y >= 0
+// and looks up |x|, |y|: a quarter of the memory, so the per-point lookups stay in the cache.
 class LineDistanceTables {
  public:
   bool build(const FieldModel& field, double grid_mm);
+  bool quadrant() const { return quadrant_; }
   // Inline: it is called for every line point of every sample (a call per lookup was a tenth of an update).
   float distance(int axis, double x, double y) const {
+    if (quadrant_) x = std::fabs(x), y = std::fabs(y);
     int ix = static_cast<int>((x - x0_) * inv_cell_ + 0.5), iy = static_cast<int>((y - y0_) * inv_cell_ + 0.5);
     ix = ix < 0 ? 0 : ix >= nx_ ? nx_ - 1 : ix;
     iy = iy < 0 ? 0 : iy >= ny_ ? ny_ - 1 : iy;
@@ -169,6 +174,7 @@ class LineDistanceTables {
  private:
   double x0_ = 0, y0_ = 0, cell_ = 20, inv_cell_ = 0.05;
   int nx_ = 0, ny_ = 0;
+  bool quadrant_ = false;
   std::vector<std::uint16_t> table_[2];
 };
 
