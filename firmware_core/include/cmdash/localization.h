@@ -146,8 +146,8 @@ struct Rng {
     return s * 0x2545F4914F6CDD1Dull;
   }
   double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1)
-  // Marsaglia's polar method: two normals per accepted pair, the second kept for the next call (the
-  // motion update draws three per sample; Box-Muller's log, sqrt and cos per draw were a fifth of an update).
+  // Marsaglia's polar method: two normals per accepted pair, the second kept for the next call (starting
+  // poses and reset draws; the motion update draws its noise from a quantile table, localization_motion.cc).
   double normal();
   bool has_spare = false;
   double spare = 0;
