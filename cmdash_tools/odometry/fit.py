@@ -26,7 +26,7 @@ import numpy as np
 from ..io.warmup import DIRECTIONS, Run, Warmup
 from .quality import check_truth, loose_warnings, run_to_run_variation, saturated, turn_rate_bound
 from .trajectory import Track, body_progress, local_slope, make_track, max_excursion, path_travel, relative_twist, \
-    rest_pose
+    rest_pose, robust_mean
 
 WINDOW_S = 0.5            # local-speed window; about one stride of an ERS-7 walk
 MIN_STEADY_S = 1.0        # a max-speed run needs this much steady motion
@@ -74,6 +74,9 @@ class MaxSpeedRun:
     accel: float | None = None
     ramp: dict | None = None
     problem: str | None = None
+    steady_speed: float | None = None   # the steady part's line alone (speed is the whole run's when whole_run)
+    steady_sigma: float | None = None
+    whole_run: bool = False
 
 
 @dataclass
@@ -281,12 +284,44 @@ def analyse_max_speed(run: Run, command_starts_at_zero: bool = False, track: Tra
     out.steady = (float(ta), float(tb))
     out.speed, out.intercept = slope, icpt
     out.sigma = max(hac_slope_se(t[sel], r), block_slope_se(t[sel], s[sel]))
+    out.steady_speed, out.steady_sigma = out.speed, out.sigma
+    whole = _whole_run_speed(run, track, s, out.sigma, tb - ta)
+    if whole is not None:
+        out.speed, out.sigma = whole
+        out.whole_run = True
     resid = 1.4826 * float(np.median(np.abs(r)))
     if command_starts_at_zero:
         out.accel, out.ramp = _ramp_accel_timed(t, s, v, slope, icpt, run.duration, ta, tb)
     if out.accel is None:
         out.accel, out.ramp = _ramp_accel(t, s, v, slope, icpt, ta, resid)
     return out
+
+
+def _whole_run_speed(run: Run, track: Track, s: np.ndarray, sigma_steady: float,
+                     steady_s: float) -> tuple[float, float] | None:
+    """The speed from the whole run, rest to rest: travel / duration, with its standard error; None when
+    the record does not stand still at both ends.
+
+    The body's response to the command is the same at the start and at the stop (a constant-acceleration
+    ramp, a first-order lag: any linear response that settles to the command), so what the ramp up loses
+    against the command the ramp down gains back: the travel from rest to rest is the steady speed times
+    the command's `duration`, wherever t = 0 lies. It averages the gait's slip over the whole run, not
+    only over the steady part the line sees. Its error: the steady part's (whose slip dominates) for
+    the longer time (the slip's mean shrinks as 1 / sqrt(time)), and the rest poses' noise.
+    """
+    p0, p1 = rest_pose(track, at_end=False), rest_pose(track, at_end=True)
+    if not (p0.stretch and p1.stretch) or not run.duration > steady_s:
+        return None
+    if AXIS_OF[run.direction] == "theta":
+        sig_rest, sg = float(np.hypot(p0.sigma_rad, p1.sigma_rad)), track.sigma_rad
+    else:
+        sig_rest, sg = float(np.hypot(p0.sigma_mm, p1.sigma_mm)), track.sigma_mm
+    n = len(s)
+    travel = robust_mean(s[n - p1.samples:], sg) - robust_mean(s[:p0.samples], sg)
+    if not travel > 0:
+        return None
+    se = float(np.hypot(sigma_steady * np.sqrt(steady_s / run.duration), sig_rest / run.duration))
+    return float(travel / run.duration), se
 
 
 def _still(v_local: np.ndarray, v: float) -> bool:
@@ -356,6 +391,27 @@ def _combine(values, sigmas, runs) -> Estimate:
     scatter = float(v.std(ddof=1) / np.sqrt(len(v)))
     se = scatter if not np.isfinite(se) else max(se, scatter)
     return Estimate(m, se, list(runs))
+
+
+def _cap_at_scaled_command(max_speed: dict, max_runs: list, scale: dict) -> None:
+    """A max speed is at most the scale times the walk's maximum command (the body's limit can only lower
+    it: true max = min(scale * command, limit)). A max-speed run that reads faster than that has walked
+    with more slip than average; its direction's max speed is then scale * command, which the translate or
+    rotate runs measured over other runs. Its standard error stays the run's own (the body's limit might
+    lie below, the run's interval covers it)."""
+    for d, e in max_speed.items():
+        sc = scale.get(AXIS_OF[d])
+        if not (e.ok and sc is not None and sc.ok):
+            continue
+        k = {"x": 0, "y": 1, "theta": 2}[AXIS_OF[d]]
+        cmd = [abs(float(a.run.command[k])) for a in max_runs if a.run.index in e.runs]
+        if not cmd:
+            continue
+        cap = sc.value * float(np.median(cmd))
+        if e.value > cap:
+            e.note = (f"capped at scale.{AXIS_OF[d]} x the command ({cap:.4g}); the run read {e.value:.4g}, faster "
+                      "than the scaled command: slip")
+            e.value = float(cap)
 
 
 # --- translate / rotate runs ---------------------------------------------------------------------------
@@ -564,6 +620,7 @@ def fit_warmup(w: Warmup) -> OdometryFit:
         scale["theta"] = Estimate(note=missing["scale.theta"])
         strafe = Estimate(note=missing["strafe_turn"])
     scale = {k: scale[k] for k in ("x", "y", "theta")}
+    _cap_at_scaled_command(max_speed, max_runs, scale)
     for e in max_speed.values():
         # One run's speed is off by the run-to-run variation its own track cannot show.
         if e.ok and e.sigma is not None and np.isfinite(e.sigma):

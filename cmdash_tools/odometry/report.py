@@ -95,8 +95,11 @@ def speed_figure(fit: OdometryFit):
             m = (a.t >= ta) & (a.t <= tb)
             ax.plot(a.t[m], a.s[m], ".", ms=2, color=_COLOURS["corrected"], label="steady part")
             tt = np.array([a.t[0], a.t[-1]])
-            ax.plot(tt, a.speed * tt + a.intercept, "-", lw=0.8, color=_COLOURS["measured"], label="robust line")
-            ax.set_title(f"run {a.run.index} {a.run.direction}: {a.speed:.4g} +- {a.sigma:.2g} {unit}/s", fontsize=8)
+            ax.plot(tt, a.steady_speed * tt + a.intercept, "-", lw=0.8, color=_COLOURS["measured"],
+                    label="steady line")
+            how = "rest to rest" if a.whole_run else "steady line"
+            ax.set_title(f"run {a.run.index} {a.run.direction}: {a.speed:.4g} +- {a.sigma:.2g} {unit}/s ({how})",
+                         fontsize=8)
         else:
             ax.set_title(f"run {a.run.index} {a.run.direction}: excluded", fontsize=8)
         ax.set_xlabel("t (s)", fontsize=7)

@@ -167,19 +167,100 @@ class RestPose:
     sigma_mm: float    # standard error of (x, y), mm; NaN from a single sample
     sigma_rad: float
     moving: bool       # the robot was visibly moving inside the window
+    stretch: bool = False   # from the whole still stretch at that end (still_samples), not a short window
 
 
 def rest_pose(track: Track, at_end: bool, windows=(0.5, 0.25, 0.12)) -> RestPose:
-    """The robot's pose at the start (or end) of a run: the median over the first (last) samples.
+    """The robot's pose at the start (or end) of a run, from every sample of the still stretch there.
 
-    The longest of `windows` (s) in which the robot is still; if it moves even in the shortest,
-    that one, flagged `moving`.
+    A dense track: the stretch before the robot starts (after it stops) moving, found by still_samples;
+    the pose is the mean of its samples (those within 3 sigma of its median), so its error is the camera
+    noise over the square root of the whole stretch's length. Without such a stretch (a sparse track, or
+    one that starts moving at once): the median over the longest of `windows` (s) in which the robot is
+    still; if it moves even in the shortest, that one, flagged `moving`.
     """
+    k = still_samples(track, at_end)
+    if k >= 3:
+        sel = np.arange(len(track) - k, len(track)) if at_end else np.arange(k)
+        return _stretch_pose(track, sel)
     for w in windows:
         p = _window_pose(track, at_end, w)
         if not p.moving:
             return p
     return p
+
+
+STILL_Z = 4.0          # a local speed this many standard errors of its noise from zero is motion
+
+
+def slope_noise(t: np.ndarray, window: float) -> np.ndarray:
+    """Per sample, the standard error of local_slope's slope for unit noise per sample (1 / sqrt(sum (t - mean)^2)
+    over the window); NaN where the window holds under 4 samples."""
+    lo = np.searchsorted(t, t - 0.5 * window, "left")
+    hi = np.searchsorted(t, t + 0.5 * window, "right")
+    t0 = t - t[0]
+    c = lambda v: np.r_[0.0, np.cumsum(v)]  # noqa: E731
+    n = (hi - lo).astype(float)
+    st, stt = c(t0), c(t0 * t0)
+    St, Stt = st[hi] - st[lo], stt[hi] - stt[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ss = Stt - St * St / n
+        out = 1.0 / np.sqrt(ss)
+    out[(n < 4) | ~(ss > 1e-12)] = np.nan
+    return out
+
+
+def still_samples(track: Track, at_end: bool, window: float = 0.5) -> int:
+    """How many samples at the start (end) of a dense track the robot stands still for.
+
+    The robot moves at a sample when the local speed of its position or heading (least-squares slope in a
+    `window` s window) is more than STILL_Z standard errors of the camera's noise from zero. The still
+    stretch ends half a window before the first such sample (begins half a window after the last): a
+    window's slope sees motion up to half a window ahead, so earlier samples are before the onset. 0 for a
+    sparse track (under 20 samples) or one whose first (last) sample already moves.
+    """
+    t = track.t
+    if len(t) < 20:
+        return 0
+    k = slope_noise(t, window)
+    with np.errstate(invalid="ignore"):
+        vp = np.hypot(local_slope(t, track.x, window), local_slope(t, track.y, window)) / (k * max(track.sigma_mm, 1e-3))
+        va = np.abs(local_slope(t, track.theta, window)) / (k * max(track.sigma_rad, 1e-5))
+    moving = (vp > STILL_Z) | (va > STILL_Z)
+    idx = np.flatnonzero(moving)
+    if not idx.size:
+        k = len(t)
+    elif at_end:
+        k = int(np.count_nonzero(t > t[idx[-1]] + 0.5 * window))
+    else:
+        k = int(np.count_nonzero(t < t[idx[0]] - 0.5 * window))
+    # Motion slower than a window can show (a creep of a few mm/s) still drifts over the whole stretch:
+    # halve the stretch, keeping the samples furthest from the run, until it shows none.
+    while k >= 3 and _drifts(track, slice(len(t) - k, len(t)) if at_end else slice(0, k)):
+        k //= 2
+    return k
+
+
+def _drifts(track: Track, sel: slice) -> bool:
+    """Whether a line through the stretch's positions or headings has a slope more than STILL_Z standard
+    errors (of the camera's noise) from zero."""
+    t = track.t[sel]
+    tc = t - t.mean()
+    ss = float(tc @ tc)
+    if not ss > 0:
+        return False
+    for v, sg in ((track.x[sel], track.sigma_mm), (track.y[sel], track.sigma_mm), (track.theta[sel], track.sigma_rad)):
+        if abs(float(tc @ (v - v.mean())) / ss) > STILL_Z * max(sg, 1e-9) / np.sqrt(ss):
+            return True
+    return False
+
+
+def robust_mean(v: np.ndarray, sigma: float) -> float:
+    """Mean of the values within 3 sigma of their median (the median itself when sigma is 0)."""
+    v = np.asarray(v, np.float64)
+    m = float(np.median(v))
+    keep = np.abs(v - m) <= 3.0 * sigma
+    return float(np.mean(v[keep])) if sigma > 0 and keep.any() else m
 
 
 def _window_pose(track: Track, at_end: bool, window: float) -> RestPose:
@@ -200,6 +281,13 @@ def _window_pose(track: Track, at_end: bool, window: float) -> RestPose:
     se_a = track.sigma_rad * 1.2533 / np.sqrt(n) if n > 1 else np.nan
     return RestPose(float(np.median(x)), float(np.median(y)), float(np.median(th)), n, float(se_p), float(se_a),
                     moving)
+
+
+def _stretch_pose(track: Track, sel: np.ndarray) -> RestPose:
+    n = len(sel)
+    return RestPose(robust_mean(track.x[sel], track.sigma_mm), robust_mean(track.y[sel], track.sigma_mm),
+                    robust_mean(track.theta[sel], track.sigma_rad), n, float(track.sigma_mm / np.sqrt(n)),
+                    float(track.sigma_rad / np.sqrt(n)), False, True)
 
 
 def relative_twist(p0: RestPose, p1: RestPose, dtheta: float) -> np.ndarray:
@@ -235,15 +323,16 @@ def path_travel(track: Track, p0: RestPose, p1: RestPose) -> np.ndarray:
 
     Every displacement between samples is turned into the body frame at the heading the truth gives
     at that moment (body_progress) and summed, so the travel is right for any path: an arc, a strafe
-    whose turn builds up with the ramp, a turn of more than a radian. The ends are the medians of the
-    body progress over the rest windows of p0 and p1 (their `samples` first and last samples). dx, dy in
+    whose turn builds up with the ramp, a turn of more than a radian. The ends are the robust means of the
+    body progress over the rest stretches of p0 and p1 (their `samples` first and last samples). dx, dy in
     mm, dtheta in rad (the unwrapped heading change).
     """
     bx, by = body_progress(track)
     a, b = slice(0, p0.samples), slice(len(track) - p1.samples, len(track))
     # The body frame of body_progress is the robot's frame at each sample; the sum is along the path, in
     # the robot's own frame as it turned: what the walk's odometry integrates.
-    return np.array([float(np.median(bx[b]) - np.median(bx[a])), float(np.median(by[b]) - np.median(by[a])),
+    sg = track.sigma_mm
+    return np.array([robust_mean(bx[b], sg) - robust_mean(bx[a], sg), robust_mean(by[b], sg) - robust_mean(by[a], sg),
                      float(p1.theta - p0.theta)])
 
 

@@ -140,7 +140,8 @@ def _run_table(fit: OdometryFit) -> list[dict]:
     rows = []
     for a in fit.max_runs:
         rows.append({"run": a.run.index, "kind": "max_speed", "direction": a.run.direction, "speed": a.speed,
-                     "sigma": a.sigma, "steady_s": list(a.steady) if a.steady else None, "accel": a.accel,
+                     "sigma": a.sigma, "from": "rest to rest" if a.whole_run else "steady line",
+                     "steady_speed": a.steady_speed, "steady_s": list(a.steady) if a.steady else None, "accel": a.accel,
                      "problem": a.problem})
     for t in fit.travel_runs:
         rows.append({"run": t.run.index, "kind": t.run.kind, "target": t.run.target.tolist(),
