@@ -46,8 +46,12 @@ def evaluate_seed(seed: int, square: bool = True, case: str = "normal") -> dict:
         err[name] = np.nan if not e.ok else 100.0 * (e.value / tv - 1.0)
         ci = e.interval
         inside[name] = None if ci is None else bool(ci[0] <= tv <= ci[1])
+    # Against the speed each max-speed run really walked (slip included): the fit's own error, apart from the
+    # slip that one run cannot show.
+    run_err = {f"max_speed.{d}": (np.nan if not e.ok or d not in truth.realised else
+                                  100.0 * (e.value / truth.realised[d] - 1.0)) for d, e in fit.max_speed.items()}
     out = {"seed": seed, "case": case, "error_pct": err, "inside_95": inside, "missing": sorted(fit.missing),
-           "warnings": list(fit.warnings)}
+           "warnings": list(fit.warnings), "against_run_pct": run_err}
     if square:
         params, _ = params_from_fit(fit, default_params())
         sq = square_test(truth, params, nominal_params(truth.walk_range), seed=seed)
@@ -83,6 +87,11 @@ def sweep(seeds, square: bool = True, log=None, case: str = "mixed") -> dict:
         v, s, k = max(vals)
         worst[group] = {"error_pct": v, "seed": s, "quantity": k, "target_pct": TARGETS[group],
                         "met": v <= TARGETS[group]}
+    vals = [(abs(v), r["seed"], k) for r in rows for k, v in r["against_run_pct"].items() if np.isfinite(v)]
+    if vals:
+        v, s, k = max(vals)
+        worst["max_speed_vs_run"] = {"error_pct": v, "seed": s, "quantity": k, "note": "against the speed the run "
+                                     "really walked (its slip included); no target"}
     flags = [v for r in rows for v in r["inside_95"].values()]
     cov = float(np.mean([bool(v) for v in flags])) if flags else float("nan")
     worst["coverage_95"] = {"share": cov, "parameters": len(flags), "target": TARGETS["coverage"],
@@ -133,6 +142,9 @@ def main(argv=None) -> int:
                   f"median x{v['median_ratio']:.1f}; worst 'with' {v['max_with_mm']:.1f} mm; "
                   f"noise-free worst x{v['worst_noise_free_ratio']:.1f})  "
                   f"target >= x{v['target']:g}: {'met' if v['met'] else 'NOT MET'}")
+        elif k == "max_speed_vs_run":
+            print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']}; against the speed the run "
+                  "really walked, slip included)")
         elif v["error_pct"] is None:
             print(f"  {k:24s} missing in seed {v['seed']} ({v['quantity']})  NOT MET")
         else:

@@ -49,6 +49,9 @@ class RobotTruth:
     camera: dict = field(default_factory=lambda: {"hz": 30.0, "sigma_mm": 3.0, "sigma_rad": 0.01,
                                                   "dropout": 0.02, "burst_per_run": 0.3, "outlier": 0.005})
     case: str = "normal"            # "normal" or "strong" (strong strafe coupling; see draw)
+    # Per direction, the speed its max-speed run of the warm-up really walked, slip included (travel along
+    # the body axis / the command's duration; positive): what a fit of that one run can at best recover.
+    realised: dict = field(default_factory=dict)
 
     @property
     def max_speed(self) -> dict:
@@ -124,6 +127,7 @@ class SimRobot:
         self.x, self.y, self.th = (float(p) for p in pose)
         self.v = [0.0, 0.0, 0.0]
         self.eps = [0.0, 0.0, 0.0]
+        self.travel = [0.0, 0.0, 0.0]   # integrated body-frame travel (mm, mm, rad), slip included
         self.phase = 0.0
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.noise = noise
@@ -168,6 +172,9 @@ class SimRobot:
             vx *= 1.0 + self.eps[0]
             vy *= 1.0 + self.eps[1]
             w *= 1.0 + self.eps[2]
+        self.travel[0] += vx * dt
+        self.travel[1] += vy * dt
+        self.travel[2] += w * dt
         # Exact integration of a constant body twist over dt.
         dth = w * dt
         mid = self.th + 0.5 * dth
@@ -203,8 +210,11 @@ def wrap(a):
 
 
 def simulate_run(truth: RobotTruth, command, duration: float, start_pose, rng: np.random.Generator,
-                 rest_before: float = 1.0, settle: float = 1.5, substep: float = 1.0 / 120.0) -> np.ndarray:
+                 rest_before: float = 1.0, settle: float = 1.5, substep: float = 1.0 / 120.0,
+                 travel_out: list | None = None) -> np.ndarray:
     """One run: the command held from t = 0 to `duration`, watched by the overhead camera.
+
+    `travel_out`: a list that receives the body-frame travel the robot really made (mm, mm, rad).
 
     Returns the camera's truth samples, (N, 4) [t, x, y, theta], field frame, from t = -rest_before
     (standing) to duration + settle (stopped again).
@@ -246,6 +256,8 @@ def simulate_run(truth: RobotTruth, command, duration: float, start_pose, rng: n
         out[bad, 2] += r * np.sin(ang)
         out[bad, 3] += rng.uniform(-np.pi, np.pi, k)
     out[:, 3] = wrap(out[:, 3])
+    if travel_out is not None:
+        travel_out.extend(robot.travel)
     return out[keep]
 
 
@@ -284,7 +296,12 @@ def simulate_warmup(seed: int, truth: RobotTruth | None = None, case: str = "nor
     runs = []
     for i, p in enumerate(warmup_plan(truth)):
         start = (float(rng.uniform(-2000, 2000)), float(rng.uniform(-1200, 1200)), float(rng.uniform(-np.pi, np.pi)))
-        samples = simulate_run(truth, p["command"], p["duration"], start, rng)
+        made = []
+        samples = simulate_run(truth, p["command"], p["duration"], start, rng, travel_out=made)
+        if p["kind"] == "max_speed":
+            k = {"x": 0, "y": 1, "theta": 2}[{"forward": "x", "backward": "x", "left": "y", "right": "y"}.get(
+                p["direction"], "theta")]
+            truth.realised[p["direction"]] = abs(made[k]) / p["duration"]
         for c, dec in enumerate((4, 2, 2, 5)):
             samples[:, c] = np.round(samples[:, c], dec)
         runs.append(Run(index=i, kind=p["kind"], command=np.asarray(p["command"], float),
