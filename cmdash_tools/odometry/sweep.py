@@ -47,11 +47,13 @@ def evaluate_seed(seed: int, square: bool = True, case: str = "normal") -> dict:
         ci = e.interval
         inside[name] = None if ci is None else bool(ci[0] <= tv <= ci[1])
     # Against the speed each max-speed run really walked (slip included): the fit's own error, apart from the
-    # slip that one run cannot show.
-    run_err = {f"max_speed.{d}": (np.nan if not e.ok or d not in truth.realised else
+    # slip that one run cannot show. A capped max speed (scale x command) is not the run's: left out.
+    run_err = {f"max_speed.{d}": (np.nan if not e.ok or d not in truth.realised or "capped" in e.note else
                                   100.0 * (e.value / truth.realised[d] - 1.0)) for d, e in fit.max_speed.items()}
+    slip = {f"max_speed.{d}": 100.0 * (v / truth.max_speed[d] - 1.0) for d, v in truth.realised.items()}
     out = {"seed": seed, "case": case, "error_pct": err, "inside_95": inside, "missing": sorted(fit.missing),
-           "warnings": list(fit.warnings), "against_run_pct": run_err}
+           "warnings": list(fit.warnings), "against_run_pct": run_err,
+           "run_slip_pct": slip}
     if square:
         params, _ = params_from_fit(fit, default_params())
         sq = square_test(truth, params, nominal_params(truth.walk_range), seed=seed)
@@ -92,6 +94,11 @@ def sweep(seeds, square: bool = True, log=None, case: str = "mixed") -> dict:
         v, s, k = max(vals)
         worst["max_speed_vs_run"] = {"error_pct": v, "seed": s, "quantity": k, "note": "against the speed the run "
                                      "really walked (its slip included); no target"}
+    vals = [(abs(v), r["seed"], k) for r in rows for k, v in r["run_slip_pct"].items()]
+    if vals:
+        v, s, k = max(vals)
+        worst["max_speed_run_slip"] = {"error_pct": v, "seed": s, "quantity": k, "note": "how far the run's own speed "
+                                       "was from the robot's max speed (slip): the floor of a one-run fit"}
     flags = [v for r in rows for v in r["inside_95"].values()]
     cov = float(np.mean([bool(v) for v in flags])) if flags else float("nan")
     worst["coverage_95"] = {"share": cov, "parameters": len(flags), "target": TARGETS["coverage"],
@@ -145,6 +152,9 @@ def main(argv=None) -> int:
         elif k == "max_speed_vs_run":
             print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']}; against the speed the run "
                   "really walked, slip included)")
+        elif k == "max_speed_run_slip":
+            print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']}; the run's own speed against "
+                  "the robot's max speed: the floor of a one-run fit)")
         elif v["error_pct"] is None:
             print(f"  {k:24s} missing in seed {v['seed']} ({v['quantity']})  NOT MET")
         else:
