@@ -214,7 +214,8 @@ def still_samples(track: Track, at_end: bool, window: float = 0.5) -> int:
     """How many samples at the start (end) of a dense track the robot stands still for.
 
     The robot moves at a sample when the local speed of its position or heading (least-squares slope in a
-    `window` s window) is more than STILL_Z standard errors of the camera's noise from zero. The still
+    `window` s window) is more than STILL_Z standard errors of the camera's noise from zero, for at least a
+    window's length in a row (a lone noisy window is not motion). The still
     stretch ends half a window before the first such sample (begins half a window after the last): a
     window's slope sees motion up to half a window ahead, so earlier samples are before the onset. 0 for a
     sparse track (under 20 samples) or one whose first (last) sample already moves.
@@ -226,8 +227,7 @@ def still_samples(track: Track, at_end: bool, window: float = 0.5) -> int:
     with np.errstate(invalid="ignore"):
         vp = np.hypot(local_slope(t, track.x, window), local_slope(t, track.y, window)) / (k * max(track.sigma_mm, 1e-3))
         va = np.abs(local_slope(t, track.theta, window)) / (k * max(track.sigma_rad, 1e-5))
-    moving = (vp > STILL_Z) | (va > STILL_Z)
-    idx = np.flatnonzero(moving)
+    idx = np.flatnonzero(_lasting(t, (vp > STILL_Z) | (va > STILL_Z), window))
     if not idx.size:
         k = len(t)
     elif at_end:
@@ -239,6 +239,24 @@ def still_samples(track: Track, at_end: bool, window: float = 0.5) -> int:
     while k >= 3 and _drifts(track, slice(len(t) - k, len(t)) if at_end else slice(0, k)):
         k //= 2
     return k
+
+
+def _lasting(t: np.ndarray, mask: np.ndarray, span: float) -> np.ndarray:
+    """`mask` with only its stretches of consecutive True samples that last at least `span` s: a run's motion
+    lasts, a noise blip in one window (or an edge window of a few samples) does not."""
+    out = np.zeros_like(mask)
+    i, n = 0, len(mask)
+    while i < n:
+        if not mask[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and mask[j + 1]:
+            j += 1
+        if t[j] - t[i] >= span:
+            out[i:j + 1] = True
+        i = j + 1
+    return out
 
 
 def _drifts(track: Track, sel: slice) -> bool:
