@@ -65,7 +65,8 @@ def make_localization(ctx):
         return {"/localization/estimate": {"pose": [float(x) for x in r["pose"]],
                                            "cov": [[float(x) for x in row] for row in r["cov"]],
                                            "resets": int(r["resets"])},
-                "/localization/samples": {"samples": np.round(np.column_stack([xyz, wt]), 4).tolist()}}
+                # An array: the log's encoder writes it as rows of numbers without a list per sample.
+                "/localization/samples": {"samples": np.round(np.column_stack([xyz, wt]), 4)}}
     return fn
 
 
@@ -99,20 +100,6 @@ def make_world(ctx):
         hyps = [_hyp_json(x) for x in wm.hypotheses()]
         opp = [{"field": [o[0], o[1]], "age": o[2], "from": "self" if o[3] == 0 else "teammate"} for o in wm.opponents()]
         w.notes["world"] = f"{len(hyps)} ball hypotheses, {len(opp)} opponents" + (f", ball from {chosen['source']}" if chosen else "")
-        return {"/world": json_ready({"ball": chosen, "hypotheses": hyps, "opponents": opp, "teammates": []})}
+        # The core's tuples and NumPy values as they are: the log's encoder (io/mcaplog.encode) writes them as JSON.
+        return {"/world": {"ball": chosen, "hypotheses": hyps, "opponents": opp, "teammates": []}}
     return fn
-
-
-def json_ready(o):
-    """Tuples, NumPy arrays and scalars as plain JSON values (the core's results come as tuples)."""
-    if isinstance(o, dict):
-        return {k: json_ready(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [json_ready(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return json_ready(o.tolist())
-    if isinstance(o, np.generic):
-        return o.item()
-    return o
-
-

@@ -5,7 +5,10 @@ or None). `make` returns None when the stage is not in this build or the run lac
 field set has no odometry, a run without truth has no truth channels): that layer's channels are
 then absent, and the viewer draws only what is present. A new stage lands as one more `Layer` in
 `LAYERS` (see docs/logs.md, "Adding a layer"). Layers run in order; later ones may read what earlier
-ones left on the frame's `Work` (the class map, the percepts).
+ones left on the frame's `Work` (the class map, the percepts). A layer marked `per_frame` reads
+only its own frame (pixels, camera, the run's entry): `cmdash log --workers N` runs those on worker
+processes; the others (odometry's delta, the localization and world model, which carry state from
+frame to frame, and the debug text) run in the logging process, in frame order.
 
 Nothing here computes a per-frame algorithm: segmentation and detection run in the onboard core
 through `detect/frame.py`; this module only packs their results and the run's own data.
@@ -13,54 +16,17 @@ through `detect/frame.py`; this module only packs their results and the run's ow
 
 from __future__ import annotations
 
-import base64
 import functools
 
-import cv2
 import numpy as np
 
 from . import schemas as S
 from .estimates import make_localization, make_world
+from .images import image_message, palette_png_message
 from .work import Layer, Work
 from .work import timed as _timed
 
-JPEG_QUALITY = 90
 FOOTPRINT_RANGE_MM = 4000.0  # the camera's footprint is drawn out to this distance (rays near the horizon go far)
-
-
-def stamp(t: float) -> dict:
-    ns = int(round(t * 1e9))
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-
-def image_message(bgr: np.ndarray, t: float, frame_id: str, fmt: str = "png") -> dict:
-    """A foxglove.CompressedImage (base64) of a B, G, R uint8 image (OpenCV's order): "png" (lossless)
-    or "jpeg" (quality JPEG_QUALITY, about 9x smaller and 20x faster to encode on noisy 208x160 frames)."""
-    if fmt == "jpeg":
-        ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
-    else:
-        ok, buf = cv2.imencode(".png", bgr, [cv2.IMWRITE_PNG_COMPRESSION, 1])
-    if not ok:
-        raise RuntimeError(f"{fmt} encoding failed")
-    return {"timestamp": stamp(t), "frame_id": frame_id, "format": fmt,
-            "data": base64.b64encode(buf.tobytes()).decode("ascii")}
-
-
-def palette_png_message(classmap: np.ndarray, palette_rgb: np.ndarray, t: float, frame_id: str) -> dict:
-    """A foxglove.CompressedImage of a class map as a palette PNG (the class index per pixel, the
-    palette the classes' display colours): it decodes to the RGB image any viewer shows, and is 7x
-    faster to encode than the same image as an RGB PNG."""
-    import io
-
-    from PIL import Image
-
-    h, w = classmap.shape
-    im = Image.frombuffer("P", (w, h), np.ascontiguousarray(classmap, np.uint8).tobytes(), "raw", "P", 0, 1)
-    im.putpalette(np.ascontiguousarray(palette_rgb, np.uint8).tobytes())
-    buf = io.BytesIO()
-    im.save(buf, format="PNG", compress_level=1)
-    return {"timestamp": stamp(t), "frame_id": frame_id, "format": "png",
-            "data": base64.b64encode(buf.getvalue()).decode("ascii")}
 
 
 # --- layers on main: the frame, the images, segmentation, percepts, camera, odometry, truth, debug text
@@ -72,10 +38,10 @@ def make_frame(ctx):
 
 
 def make_image(ctx):
-    from ..evaluate.report import yuv_to_rgb
+    from ..evaluate.report import yuv_to_bgr
 
     def fn(ctx, w):
-        bgr = cv2.cvtColor(yuv_to_rgb(w.yuv), cv2.COLOR_RGB2BGR)
+        bgr = _timed(w, "encode", yuv_to_bgr, w.yuv)
         return {"/camera/image": _timed(w, "encode", image_message, bgr, w.t, "camera", ctx.image_format)}
     return fn
 
@@ -187,23 +153,23 @@ def make_debug(ctx):
         for stage in ("segment", "detect", "localize", "world", "encode"):
             if stage in w.ms or stage in w.notes:
                 lines.append(f"{stage}: {w.notes.get(stage, '')}"
-                             + (f" [{w.ms[stage]:.2f} ms]" if stage in w.ms else ""))
+                             + (f" [{w.ms[stage]:.2f} ms]" if stage in w.ms and ctx.timings else ""))
         return {"/debug/text": {"lines": lines}}
     return fn
 
 
 LAYERS = [
-    Layer("frame", {"/frame": ("cmdash.Frame", S.FRAME)}, make_frame),
-    Layer("image", {"/camera/image": ("foxglove.CompressedImage", S.COMPRESSED_IMAGE)}, make_image),
+    Layer("frame", {"/frame": ("cmdash.Frame", S.FRAME)}, make_frame, per_frame=True),
+    Layer("image", {"/camera/image": ("foxglove.CompressedImage", S.COMPRESSED_IMAGE)}, make_image, per_frame=True),
     Layer("segmentation", {"/camera/segmented": ("foxglove.CompressedImage", S.COMPRESSED_IMAGE),
-                           "/vision/segmentation": ("cmdash.Segmentation", S.SEGMENTATION)}, make_segmentation),
-    Layer("camera", {"/camera/info": ("cmdash.Camera", S.CAMERA)}, make_camera),
-    Layer("percepts", {"/vision/percepts": ("cmdash.Percepts", S.PERCEPTS)}, make_percepts),
+                           "/vision/segmentation": ("cmdash.Segmentation", S.SEGMENTATION)}, make_segmentation, per_frame=True),
+    Layer("camera", {"/camera/info": ("cmdash.Camera", S.CAMERA)}, make_camera, per_frame=True),
+    Layer("percepts", {"/vision/percepts": ("cmdash.Percepts", S.PERCEPTS)}, make_percepts, per_frame=True),
     Layer("odometry", {"/odometry": ("cmdash.Odometry", S.ODOMETRY)}, make_odometry),
     Layer("localization", {"/localization/estimate": ("cmdash.PoseEstimate", S.POSE_ESTIMATE),
                            "/localization/samples": ("cmdash.PoseSamples", S.SAMPLES)}, make_localization),
     Layer("world", {"/world": ("cmdash.World", S.WORLD)}, make_world),
     Layer("truth", {"/truth/pose": ("cmdash.TruthPose", S.TRUTH_POSE),
-                    "/truth/percepts": ("cmdash.Percepts", S.PERCEPTS)}, make_truth),
+                    "/truth/percepts": ("cmdash.Percepts", S.PERCEPTS)}, make_truth, per_frame=True),
     Layer("debug", {"/debug/text": ("cmdash.DebugText", S.DEBUG_TEXT)}, make_debug),
 ]

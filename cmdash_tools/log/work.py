@@ -31,6 +31,7 @@ class Layer:
     name: str
     topics: dict  # topic -> (schema name, schema)
     make: Callable  # make(ctx) -> (fn(ctx, work) -> {topic: msg}) | None
+    per_frame: bool = False  # reads only its own frame (no state between frames): may run on a worker
 
 
 def timed(w: Work, stage: str, fn, *a, **kw):

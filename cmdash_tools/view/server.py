@@ -23,7 +23,7 @@ from importlib import resources
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
-from ..io.mcaplog import LogReader
+from ..io.mcaplog import LogReader, encode  # the log's own JSON encoder: a live frame may hold NumPy values
 
 STATIC_TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
                 ".css": "text/css; charset=utf-8", ".png": "image/png"}
@@ -147,7 +147,7 @@ class Handler(BaseHTTPRequestHandler):
         self.wfile.write(body)
 
     def _json(self, obj, code: int = 200) -> None:
-        self._send(code, json.dumps(obj, separators=(",", ":")).encode(), "application/json")
+        self._send(code, encode(obj), "application/json")
 
     def do_GET(self):  # noqa: N802 (http.server's name)
         path = unquote(urlparse(self.path).path)
@@ -191,7 +191,7 @@ class Handler(BaseHTTPRequestHandler):
                     self.wfile.write(b": keep-alive\n\n")
                     self.wfile.flush()
                     continue
-                self.wfile.write(f"event: {kind}\ndata: {json.dumps(data, separators=(',', ':'))}\n\n".encode())
+                self.wfile.write(b"event: " + kind.encode() + b"\ndata: " + encode(data) + b"\n\n")
                 self.wfile.flush()
                 if kind == "done":
                     return
