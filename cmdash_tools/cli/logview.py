@@ -39,10 +39,15 @@ def _serve_until(server, seconds: float | None) -> None:
 @click.option("--pace", is_flag=True, help="With --serve: send frames at the run's own rate, as a robot would.")
 @click.option("--linger", type=click.FloatRange(0), default=None,
               help="With --serve: keep serving this many seconds after the run (default: until Ctrl-C).")
+@click.option("--workers", "workers", type=click.IntRange(min=1), default=None,
+              help="Processes for the per-frame stages (decode, segment, detect, encode; default: every core); "
+                   "localization and the world model run in frame order here; the log does not depend on it.")
+@click.option("--no-timings", "no_timings", is_flag=True,
+              help="Leave the stages' milliseconds out of /debug/text, so two logs of one run are the same bytes.")
 @force_option
 @json_option
 @run_command
-def log_cmd(run, tables, out, to, images, serve, pace, linger, force, as_json):
+def log_cmd(run, tables, out, to, images, serve, pace, linger, workers, no_timings, force, as_json):
     """Run the onboard pipeline over RUN and record every stage, frame by frame, to an MCAP log.
 
     Channels (docs/logs.md): the frame as seen and as segmented (foxglove.CompressedImage), the
@@ -71,16 +76,17 @@ def log_cmd(run, tables, out, to, images, serve, pace, linger, force, as_json):
     try:
         if to == "mcap":
             with atomic_stream(out, force) as f:
-                summary = record(run, tables, f, sink=sink, progress=bar, pace=pace, image_format=images)
+                summary = record(run, tables, f, sink=sink, progress=bar, pace=pace, image_format=images,
+                                 workers=workers, timings=not no_timings)
         else:
-            summary = _record_rerun(run, tables, out, force, sink, bar, pace, images)
+            summary = _record_rerun(run, tables, out, force, sink, bar, pace, images, workers, not no_timings)
     finally:
         if sink is not None:
             sink.finish()
     summary.update({"out": str(out), "to": to})
     if server is not None:
         summary["url"] = server.url
-    human = [f"{summary['frames']} frames logged at {summary['frames_per_second']} frames/s: {out}",
+    human = [f"{summary['frames']} frames logged at {summary['frames_per_second']} frames/s ({summary['workers']}): {out}",
              f"  topics: {', '.join(sorted(summary['topics']))}"]
     if to == "mcap":
         human.append(f"  view it: cmdash view {out}")
@@ -92,7 +98,7 @@ def log_cmd(run, tables, out, to, images, serve, pace, linger, force, as_json):
         server.stop()
 
 
-def _record_rerun(run, tables, out, force, sink, bar, pace, images) -> dict:
+def _record_rerun(run, tables, out, force, sink, bar, pace, images, workers, timings) -> dict:
     import shutil
     import tempfile
 
@@ -103,7 +109,8 @@ def _record_rerun(run, tables, out, force, sink, bar, pace, images) -> dict:
     with tempfile.TemporaryDirectory(prefix="cmdash-log-") as tmp:
         mcap = Path(tmp) / "log.mcap"
         with open(mcap, "wb") as f:
-            summary = record(run, tables, f, sink=sink, progress=bar, pace=pace, image_format=images)
+            summary = record(run, tables, f, sink=sink, progress=bar, pace=pace, image_format=images,
+                             workers=workers, timings=timings)
         rrd = Path(tmp) / "log.rrd"
         export_rerun(mcap, rrd)
         with atomic_stream(out, force) as f, open(rrd, "rb") as src:
