@@ -78,3 +78,51 @@ def cases() -> list[Case]:
     return [Case("log every stage (30 frames/s run)", log_short, target_rate=TARGET_LOG_RATE, notes=log_notes),
             Case("viewer step, random frame of the 10-min log", steps, unit="steps/s",
                  target_rate=TARGET_STEP_RATE, notes=step_notes)]
+
+
+def step_figures(log_path: str | Path, steps: int = 200, seed: int = 1) -> dict:
+    """The viewer's step on an existing log: `steps` HTTP requests for random frames through the
+    viewer's own server (what the page's Left/Right does), then `steps` sequential ones from a random
+    start; milliseconds (median, 95th percentile, max) and the time to open the log."""
+    from ..view.server import LogSource, ViewServer
+
+    t0 = time.perf_counter()
+    source = LogSource(log_path)
+    open_ms = 1000 * (time.perf_counter() - t0)
+    rng = random.Random(seed)
+    with ViewServer(source) as server:
+        n = len(source.reader)
+        rand = sorted(_step_latencies(server.url, n, steps, rng))
+        start = rng.randrange(max(1, n - steps))
+        seq = []
+        for k in range(start, min(n, start + steps)):
+            t = time.perf_counter()
+            with urllib.request.urlopen(f"{server.url}api/frame/{k}") as r:
+                r.read()
+            seq.append(1000 * (time.perf_counter() - t))
+    seq.sort()
+    source.close()
+
+    def fig(ms):
+        return {"median": round(statistics.median(ms), 1), "p95": round(ms[int(0.95 * len(ms)) - 1], 1),
+                "max": round(ms[-1], 1)}
+
+    return {"log": str(log_path), "frames": n, "bytes": Path(log_path).stat().st_size, "open_ms": round(open_ms, 1),
+            "random_step_ms": fig(rand), "sequential_step_ms": fig(seq)}
+
+
+def main() -> None:
+    """python -m cmdash_tools.bench.log LOG.mcap [--steps N]: the viewer's step figures on a log."""
+    import argparse
+    import json
+
+    p = argparse.ArgumentParser(description=step_figures.__doc__.split("\n")[0])
+    p.add_argument("log")
+    p.add_argument("--steps", type=int, default=200)
+    p.add_argument("--seed", type=int, default=1)
+    a = p.parse_args()
+    print(json.dumps(step_figures(a.log, a.steps, a.seed)))
+
+
+if __name__ == "__main__":
+    main()

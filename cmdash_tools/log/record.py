@@ -193,11 +193,25 @@ def record(run_path, tables, stream, sink=None, progress=None, pace: bool = Fals
             with open(path, "wb") as f:
                 pickle.dump(ctx.set, f, protocol=pickle.HIGHEST_PROTOCOL)
             args = (path, tables, image_format, timings)
+        children = _children_cpu()
         with map_frames(len(ctx.set), frame_init, args, frame_work, workers=workers) as results:
-            return _write(ctx, stateful, results, stream, sink, progress, pace, tables)
+            summary = _write(ctx, stateful, results, stream, sink, progress, pace, tables)
+        # The worker processes' CPU time (counted once they are joined, i.e. after the with block).
+        workers_cpu = _children_cpu() - children
+        n, cpu = summary["frames"], summary["cpu_seconds"] + workers_cpu
+        summary.update({"workers_cpu_seconds": round(workers_cpu, 3), "cpu_seconds": round(cpu, 3),
+                        "frames_per_cpu_second": round(n / max(cpu, 1e-9), 1)})
+        return summary
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _children_cpu() -> float:
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def _write(ctx: Context, stateful: Half, results, stream, sink, progress, pace: bool, tables) -> dict:
@@ -230,11 +244,11 @@ def _write(ctx: Context, stateful: Half, results, stream, sink, progress, pace: 
     writer.finish()
     seconds, cpu = time.perf_counter() - t_start, time.process_time() - cpu_start
     n = len(ctx.set)
-    # Frames per CPU-second: this process's CPU time only (the workers' is not counted); on a shared,
-    # loaded host the wall rate is lower.
+    # Frames per CPU-second (record() adds the workers' CPU): what free cores do; on a shared, loaded
+    # host the wall rate is lower. Neither counts reading and validating set.json before the first frame.
     return {"run": str(ctx.set.root), "frames": n, "topics": counts, "workers": results.mode,
             "seconds": round(seconds, 3), "frames_per_second": round(n / max(seconds, 1e-9), 1),
-            "cpu_seconds": round(cpu, 3), "frames_per_cpu_second": round(n / max(cpu, 1e-9), 1)}
+            "cpu_seconds": round(cpu, 3), "logger_cpu_seconds": round(cpu, 3)}
 
 
 def _wait_until(t_start: float, offset: float) -> None:
