@@ -29,6 +29,9 @@ def test_two_workers_write_the_one_worker_log(logged, tmp_path):  # noqa: F811
     s1 = _log(run, t, one, "--workers", 1, "--no-timings")
     s2 = _log(run, t, two, "--workers", 2, "--no-timings")
     assert s1["workers"] == "serial" and s2["workers"] == "processes 2"
+    # The CPU time counts the workers' (their frames' decoding, stages and encoding), the load apart.
+    assert s1["workers_cpu_seconds"] == 0 and s2["workers_cpu_seconds"] > 0
+    assert s2["cpu_seconds"] > s2["logger_cpu_seconds"] and s1["load_seconds"] > 0
     assert one.read_bytes() == two.read_bytes()
     assert not any("ms]" in line for m in read_all(one)[0].values() for line in m["/debug/text"]["lines"])
 

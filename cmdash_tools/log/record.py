@@ -181,7 +181,9 @@ def record(run_path, tables, stream, sink=None, progress=None, pace: bool = Fals
     """
     from ..parallel import map_frames
 
+    t_load = time.perf_counter()
     ctx = open_run(run_path, tables, image_format, timings)
+    load_seconds = time.perf_counter() - t_load  # set.json read and validated, the tables loaded
     stateful = Half(ctx, per_frame=False)
     tmp = None
     try:
@@ -199,7 +201,8 @@ def record(run_path, tables, stream, sink=None, progress=None, pace: bool = Fals
         # The worker processes' CPU time (counted once they are joined, i.e. after the with block).
         workers_cpu = _children_cpu() - children
         n, cpu = summary["frames"], summary["cpu_seconds"] + workers_cpu
-        summary.update({"workers_cpu_seconds": round(workers_cpu, 3), "cpu_seconds": round(cpu, 3),
+        summary.update({"load_seconds": round(load_seconds, 3), "workers_cpu_seconds": round(workers_cpu, 3),
+                        "cpu_seconds": round(cpu, 3),
                         "frames_per_cpu_second": round(n / max(cpu, 1e-9), 1)})
         return summary
     finally:
