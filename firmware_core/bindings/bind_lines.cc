@@ -37,6 +37,10 @@ const Field kFields[] = {
     {"circle_radius_mm", &cmdash::LineParams::circle_radius_mm, nullptr},
     {"horizon_margin_px", &cmdash::LineParams::horizon_margin_px, nullptr},
     {"min_contour_edges", nullptr, &cmdash::LineParams::min_contour_edges},
+    {"paint_min_mm", &cmdash::LineParams::paint_min_mm, nullptr},
+    {"paint_max_mm", &cmdash::LineParams::paint_max_mm, nullptr},
+    {"paint_min_px", &cmdash::LineParams::paint_min_px, nullptr},
+    {"paint_min_lines", nullptr, &cmdash::LineParams::paint_min_lines},
     {"split_tolerance_px", &cmdash::LineParams::split_tolerance_px, nullptr},
     {"merge_rms_px", &cmdash::LineParams::merge_rms_px, nullptr},
     {"merge_angle_deg", &cmdash::LineParams::merge_angle_deg, nullptr},
@@ -269,6 +273,13 @@ void bind_lines(nb::module_& m) {
         e["thin_candidates"] = s.thin_candidates;
         e["thin_contrast"] = s.thin_contrast;
         e["thin_noise"] = s.thin_noise;
+        e["paint_mm"] = s.paint_mm;
+        {
+          nb::list r;
+          for (int k = 0; k < 8; ++k) r.append(s.thin_rejected[k]);
+          e["thin_rejected"] = r;
+        }
+        e["paint_lines"] = s.paint_lines;
         e["overflow"] = s.overflow();
         nb::list which;
         if (s.overflow_points) which.append("points");

@@ -76,6 +76,7 @@ bool LineDetector::init(int width, int height) {
   tflag_.assign(static_cast<std::size_t>(std::max(width, height) + 1), 0);
   tnext_.assign(static_cast<std::size_t>(width) * height, -1);
   tpts_.assign(static_cast<std::size_t>(std::max(width, height) + 8) * 3, 0.f);
+  pw_.assign(static_cast<std::size_t>(std::max(p_.max_pairs, 1)) * 3, 0.f);
   return true;
 }
 
@@ -97,6 +98,7 @@ LineStatus LineDetector::prepare(const ImageView& cm, const LineClasses& cls, co
   stats_ = LineStats();
   n_points_ = n_contours_ = n_pieces_ = n_pairs_ = n_cands_ = n_arcs_ = n_lines_ = n_corners_ = 0;
   circle_ = CirclePercept();
+  paint_mm_ = p_.line_width_mm;
   if (!initialised()) return LineStatus::NotInitialised;
   if (cm.data == nullptr || cm.width != width_ || cm.height != height_ || cm.channels != 1 ||
       cm.stride < cm.width)

@@ -64,6 +64,19 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
     L->green[0] = A.green;
     L->green[1] = B.green;
   }
+  {
+    // The frame's paint width, from the border pairs found so far (before the edge and thin candidates,
+    // whose widths are not measured between two borders).
+    const int n = std::min(n_cands_, static_cast<int>(pw_.size()) / 3);
+    float* meas = pw_.data();
+    float* expd = meas + n;
+    for (int i = 0; i < n; ++i) {
+      meas[i] = static_cast<float>(cands_[i].width);
+      expd[i] = static_cast<float>(cands_[i].wexp);
+    }
+    paint_mm_ = frame_paint_width_mm(p_, meas, expd, n, expd + n, &stats_.paint_lines);
+    stats_.paint_mm = static_cast<float>(paint_mm_);
+  }
   if (p_.edge_lines != 0) edge_candidates(cam);
   thin_candidates(cam, occluders, n_occluders);
   stats_.line_candidates = n_cands_;
@@ -283,8 +296,8 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
     if (len < min_len) {
       // A short piece narrower than the visibility limit at both ends is too faint to count on.
       double w0 = 0, w1 = 0;
-      projected_line_width(cam, X.s0 * X.tx + X.c * X.nx, X.s0 * X.ty + X.c * X.ny, X.tx, X.ty, p_.line_width_mm, &w0);
-      projected_line_width(cam, X.s1 * X.tx + X.c * X.nx, X.s1 * X.ty + X.c * X.ny, X.tx, X.ty, p_.line_width_mm, &w1);
+      projected_line_width(cam, X.s0 * X.tx + X.c * X.nx, X.s0 * X.ty + X.c * X.ny, X.tx, X.ty, paint_mm_, &w0);
+      projected_line_width(cam, X.s1 * X.tx + X.c * X.nx, X.s1 * X.ty + X.c * X.ny, X.tx, X.ty, paint_mm_, &w1);
       if (std::max(w0, w1) < p_.thin_min_width_px) continue;
     }
     bool ringlike = false;

@@ -292,7 +292,7 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
 
 bool LineDetector::seen_wide(const Camera& cam, double nx, double ny, double c, double s, double* w) const {
   const double tx = -ny, ty = nx;
-  return projected_line_width(cam, s * tx + c * nx, s * ty + c * ny, tx, ty, p_.line_width_mm, w) &&
+  return projected_line_width(cam, s * tx + c * nx, s * ty + c * ny, tx, ty, paint_mm_, w) &&
          *w >= p_.thin_min_width_px;
 }
 
@@ -309,9 +309,13 @@ double LineDetector::wide_to(const Camera& cam, double nx, double ny, double c, 
 bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int n, int scan) {
   // One straight run of ridge samples (x, y, excess) -> a line candidate, when it is solid, straight, and
   // as bright as a painted line of the projected width. False when the candidates are full.
+  auto reject = [this](int why) {
+    ++stats_.thin_rejected[why];
+    return true;
+  };
   const int ia = scan == 0 ? 0 : 1;
   const double span = std::fabs(q[3 * (n - 1) + ia] - q[ia]) + 1;
-  if (n < 0.7 * span) return true;
+  if (n < 0.7 * span) return reject(0);
   Sums sm;
   double excess = 0;
   for (int j = 0; j < n; ++j) {
@@ -321,11 +325,11 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
   {
     double mx, my, tx, ty, rms;
     fit_line(sm, &mx, &my, &tx, &ty, &rms);
-    if (rms > p_.thin_max_rms_px) return true;
+    if (rms > p_.thin_max_rms_px) return reject(1);
     // Each scan sees the lines that cross it at under 45 degrees or so; the other scan sees the rest.
     const double along = scan == 0 ? std::fabs(tx) : std::fabs(ty);
     const double across = scan == 0 ? std::fabs(ty) : std::fabs(tx);
-    if (across > 1.1 * along) return true;
+    if (across > 1.1 * along) return reject(2);
     const double nx = ty, ny = -tx, cc = nx * mx + ny * my;
     // Ends: the first and last samples, half a pixel beyond.
     double s0 = tx * q[0] + ty * q[1], s1 = tx * q[3 * (n - 1)] + ty * q[3 * (n - 1) + 1];
@@ -341,10 +345,10 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
       // part from the end that is wide enough, up to where it is not.
       double w0, w1;
       const bool ok0 = width_at(s0, &w0), ok1 = width_at(s1, &w1);
-      if (ok0 == ok1) return true;  // neither end (or, oddly, both but not the middle)
+      if (ok0 == ok1) return reject(3);  // neither end (or, oddly, both but not the middle)
       (ok0 ? s1 : s0) = visible_to(ok0 ? s0 : s1, smid, 10);
       smid = 0.5 * (s0 + s1);
-      if (!width_at(smid, &w)) return true;
+      if (!width_at(smid, &w)) return reject(3);
     }
     {
       // Where the line is projected under thin_min_width_px wide it is not seen reliably (the data
@@ -355,11 +359,12 @@ bool LineDetector::thin_segment(const Camera& cam, double C, const float* q, int
         if (!width_at(se, &we)) se = visible_to(smid, se, 8);
       }
     }
-    if (s1 - s0 < 0.5 * p_.min_line_px) return true;
+    if (s1 - s0 < 0.5 * p_.min_line_px) return reject(4);
     const double wscan = w / std::max(along, 0.3);  // the width along the scan
-    if (wscan > p_.thin_max_width_px) return true;
+    if (wscan > p_.thin_max_width_px) return reject(5);
     const double ratio = excess / n / (C * wscan);
-    if (ratio < p_.thin_excess_lo || ratio > p_.thin_excess_hi) return true;
+    if (ratio < p_.thin_excess_lo) return reject(6);
+    if (ratio > p_.thin_excess_hi) return reject(7);
     Cand* L = new_cand(nx, ny, cc, s0, s1);
     if (L == nullptr) return false;
     L->width = excess / n / C * along;
@@ -403,7 +408,7 @@ bool LineDetector::ring_partner(const Camera& cam, double gx, double gy, const C
         continue;
       {
         // Too thin there to be seen (the visibility limit): not judged.
-        const double h = 0.5 * p_.line_width_mm;
+        const double h = 0.5 * paint_mm_;
         double u1, v1, u2, v2;
         if (!project_ground(cam, ox + (R - h) * std::cos(a), oy + (R - h) * std::sin(a), &u1, &v1) ||
             !project_ground(cam, ox + (R + h) * std::cos(a), oy + (R + h) * std::sin(a), &u2, &v2) ||

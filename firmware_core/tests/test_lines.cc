@@ -88,6 +88,50 @@ TEST(Lines, OneStraightLineIsItsCentreSegment) {
   EXPECT_FALSE(det.stats().overflow());
 }
 
+TEST(LinesPaint, TheMedianRatioOfTheWideLinesTimesTheNominalWidth) {
+  cmdash::LineParams p;  // 25 mm nominal, 20-30 mm, lines at least 4 px, two of them
+  float scratch[8];
+  int used = -1;
+  {
+    // Three wide lines measured 1.12 x their nominal projection (one pair an outlier), one too narrow.
+    const float meas[5] = {5.6f, 11.2f, 30.0f, 1.0f, 8.96f};
+    const float expd[5] = {5.0f, 10.0f, 6.0f, 2.0f, 8.0f};
+    EXPECT_NEAR(cmdash::frame_paint_width_mm(p, meas, expd, 5, scratch, &used), 28.0, 1e-4);
+    EXPECT_EQ(used, 4);
+  }
+  {
+    // Clamped to the range lines are painted in.
+    const float meas[2] = {2.0f, 2.0f}, expd[2] = {5.0f, 5.0f};
+    EXPECT_DOUBLE_EQ(cmdash::frame_paint_width_mm(p, meas, expd, 2, scratch, &used), 20.0);
+  }
+  {
+    // One wide line is not enough: the nominal width.
+    const float meas[2] = {7.0f, 3.0f}, expd[2] = {5.0f, 3.0f};
+    EXPECT_DOUBLE_EQ(cmdash::frame_paint_width_mm(p, meas, expd, 2, scratch, &used), 25.0);
+    EXPECT_EQ(used, 0);
+    p.paint_min_lines = 0;  // off
+    const float m2[2] = {6.0f, 6.0f}, e2[2] = {5.0f, 5.0f};
+    EXPECT_DOUBLE_EQ(cmdash::frame_paint_width_mm(p, m2, e2, 2, scratch, &used), 25.0);
+  }
+}
+
+TEST(LinesPaint, TheFrameShowsItsPaintWidth) {
+  // Near lines painted 21 and 29 mm wide: the detector measures the frame's paint from them.
+  const cmdash::Camera cam = ers7(240, 0.6, 0.1);
+  for (const double wmm : {21.0, 29.0}) {
+    const auto m = render(cam, [wmm](double x, double y) {
+      return std::fabs(x - 400) < 0.5 * wmm || std::fabs(y - 150) < 0.5 * wmm || std::fabs(x - 650) < 0.5 * wmm
+                 ? kWhite
+                 : kGreen;
+    });
+    cmdash::LineDetector det;
+    ASSERT_TRUE(det.init(kW, kH));
+    ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+    EXPECT_GE(det.stats().paint_lines, 2);
+    EXPECT_NEAR(det.stats().paint_mm, wmm, 2.5) << wmm;
+  }
+}
+
 TEST(Lines, NoGreenBesideItNoLine) {
   // The same stripe on a red floor: the green-side check refuses it.
   const cmdash::Camera cam = ers7(220, 0.5, 0.15);

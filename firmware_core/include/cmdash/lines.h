@@ -28,6 +28,16 @@ struct LineParams {
   // The field (mm).
   double line_width_mm = 25.0;
   double circle_radius_mm = 180.0;  // to the line's centre
+  // The frame's paint width (lines are painted by hand, 20-30 mm wide), measured on its wide lines: the
+  // border pairs at least paint_min_px wide where projected (their measured width / the nominal
+  // width's projection, the median over at least paint_min_lines of them, times line_width_mm, clamped
+  // to [paint_min_mm, paint_max_mm]); line_width_mm without such lines. The visibility limit
+  // (thin_min_width_px) and the thin lines' expected brightness use it: a 30 mm line is seen farther
+  // than a 20 mm one.
+  double paint_min_mm = 20.0;
+  double paint_max_mm = 30.0;
+  double paint_min_px = 4.0;
+  int paint_min_lines = 2;           // 0: always line_width_mm
   // Contours.
   double horizon_margin_px = 1.0;   // pixels this close to the horizon are not ground
   int min_contour_edges = 10;        // shorter white boundaries are noise
@@ -140,8 +150,14 @@ struct LineStats {
   float circle_best[4] = {0, 0, 0, 0};  // best refined hypothesis: ring samples seen, white, green in, out
   int line_candidates = 0;
   int thin_ridges = 0, thin_chains = 0, thin_candidates = 0;
+  // Straight runs of ridge samples a thin candidate was not made of, by the first check that failed:
+  // 0 gappy (under 70% of its scanlines), 1 not straight, 2 steeper than 45 degrees to its scan,
+  // 3 under the visibility limit, 4 too short, 5 too wide, 6 too faint, 7 too bright.
+  int thin_rejected[8] = {0, 0, 0, 0, 0, 0, 0, 0};
   float thin_contrast = 0;  // white - green mean Y of the frame (0: thin lines not searched)
   float thin_noise = 0;     // the carpet's Y noise, sigma
+  float paint_mm = 0;       // the frame's paint width used (mm; LineParams::paint_*)
+  int paint_lines = 0;      // the wide lines it was measured on (0: line_width_mm)
   bool overflow_points = false, overflow_contours = false, overflow_pieces = false, overflow_pairs = false,
        overflow_lines = false, overflow_corners = false, overflow_arcs = false;
   bool overflow() const {
@@ -172,6 +188,14 @@ struct ImageBox {
 struct BorderSegment {
   float u1, v1, u2, v2;
 };
+
+// The frame's paint width (mm) from n wide lines' measured widths (px, between their borders) and the
+// nominal width's projections there (px): line_width_mm x the median of measured / expected over the
+// lines whose expected width is at least paint_min_px, clamped to [paint_min_mm, paint_max_mm];
+// line_width_mm when fewer than paint_min_lines qualify (or paint_min_lines is 0). `scratch` holds n
+// floats; nothing is allocated. *used (may be null): the lines it was measured on.
+double frame_paint_width_mm(const LineParams& p, const float* measured_px, const float* expected_px, int n,
+                            float* scratch, int* used);
 
 // The image width (px, measured across the line's image direction (tu, tv)) of a ground line of physical
 // width `width_mm` through pixel (u, v). False when (u, v) does not see the ground.
@@ -291,6 +315,8 @@ class LineDetector {
   std::vector<int> tnext_;            // next sample of the same chain, -1 at its end
   std::vector<float> tpts_;           // one chain's samples in order
   const ImageView* luma_ = nullptr;
+  double paint_mm_ = 25.0;            // this frame's paint width (frame_paint_width_mm)
+  std::vector<float> pw_;             // per candidate: measured, expected width, scratch (paint width)
   ImageView cm_;
   LineClasses cls_;
   std::vector<LinePercept> lines_;

@@ -85,7 +85,11 @@ struct RobotParams {
                                       // a shadow lies flat, so its top is near the ground
   double dip_samples = 1.5;           // a column's green start this far (grid samples) below the
                                       // field's convex boundary is hidden by something standing
-  double min_width_mm = 60.0;
+  // An ERS-7 not cut by the image's side is at least as wide as seen head-on (its legs' span, about
+  // 160 mm; uncut true boxes on the development sets: 1st percentile 184 mm); three quarters of that
+  // leaves room for a leg lost to segmentation. Narrower boxes are shadows' and the background's
+  // slivers at the field's edge (issue 13).
+  double min_width_mm = 120.0;
   double max_width_mm = 600.0;
   double min_height_mm = 60.0;
   double max_height_mm = 600.0;
