@@ -57,7 +57,11 @@ struct RobotClasses {
 struct RobotParams {
   int grid_step = 4;                  // px between grid samples, along and across the horizon
   int field_run = 4;                  // green-or-orange samples in a row that end an obstacle stretch
-  int boundary_run = 2;               // green samples in a row that start the field in a column
+  int boundary_run = 4;               // green samples in a row that start the field in a column: as
+                                      // many as end an obstacle stretch (field_run), so that the
+                                      // green speckle of a dark wall or hall past the carpet (a colour
+                                      // table's mixed pixels there) does not start the field above
+                                      // its real edge (issue 13; 2 before)
   int min_stretch = 2;                // samples: shorter obstacle stretches are dropped
   double occluder_lookup_mm = 90.0;   // how far (at the column's ground range) above a column's green
                                       // start robot colours mean an occluder's foot (its dark paw
