@@ -30,12 +30,14 @@ SHEET_FRAMES = 48
               help="Also write an RGB contact sheet of the first 48 frames (PNG) and, beside it, one of their masks.")
 @click.option("--plain", is_flag=True,
               help="Render without the variation of real fields (docs/synth.md, \"Variation\"): the renderer before issue 13.")
+@click.option("--landmark-share", type=click.FloatRange(0.0, 1.0), default=0.0, show_default=True,
+              help="Share of frames looking at a goal post or a beacon from 0.3-3 m (0 leaves the set as without it).")
 @workers_option
 @force_option
 @json_option
 @run_command
-def field_cmd(out, frames, seed, coefficients_seed, roll_deg, no_distortion, supersample, sheet, plain, workers, dask,
-              force, as_json):
+def field_cmd(out, frames, seed, coefficients_seed, roll_deg, no_distortion, supersample, sheet, plain, landmark_share,
+              workers, dask, force, as_json):
     """Render a labelled `kind: field` image set into OUT, with its truth, masks and (unless
     --no-distortion) the true distortion's coefficients in OUT.distortion.json beside it."""
     from ..synth.field import check_outputs, render_field_set
@@ -55,7 +57,7 @@ def field_cmd(out, frames, seed, coefficients_seed, roll_deg, no_distortion, sup
     with bar:
         summary = render_field_set(out, frames, seed, coefficients_seed=coefficients_seed, roll_deg=roll_deg, distortion=not no_distortion,
                                    force=force, supersample=int(supersample), on_frame=on_frame,
-                                   workers=workers, dask=dask, variation=not plain)
+                                   workers=workers, dask=dask, variation=not plain, landmark_share=landmark_share)
     if sheet:
         summary["sheets"] = _sheets(Path(sheet), keep)
         log(f"contact sheets: {', '.join(summary['sheets'])}")

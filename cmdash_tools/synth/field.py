@@ -37,10 +37,11 @@ def frame_rng(seed: int, index: int) -> np.random.Generator:
 
 
 def render_frame(fld: Field, cam: Camera, renderer: FieldRenderer, rng: np.random.Generator,
-                 coeffs: np.ndarray | None, roll_max: float, variation: bool = True):
+                 coeffs: np.ndarray | None, roll_max: float, variation: bool = True, landmark_share: float = 0.0):
     """One frame: (YUV uint8 (H, W, 3), mask (H, W), FrameSpec, truth dict, Render). `variation`:
-    draw what real fields vary (docs/synth.md "Variation"); False renders the plain field."""
-    spec = sample_frame(rng, fld, roll_max, variation)
+    draw what real fields vary (docs/synth.md "Variation"); False renders the plain field.
+    `landmark_share`: the share of frames looking at a goal post or beacon (poses.sample_frame)."""
+    spec = sample_frame(rng, fld, roll_max, variation, landmark_share)
     if spec.line_width is not None:
         fld = dataclasses.replace(fld, line_width=spec.line_width)  # this frame's paint width
     scene = Scene(fld, spec.robots, spec.ball, spec.lighting, spec.surround)
@@ -61,30 +62,35 @@ def check_outputs(out: str | Path, distortion: bool, force: bool) -> Path:
     return side
 
 
-def _render_init(seed: int, supersample: int, coeffs, roll_deg: float, variation: bool = True):
+def _render_init(seed: int, supersample: int, coeffs, roll_deg: float, variation: bool = True,
+                 landmark_share: float = 0.0):
     """A worker's state for `synth field` (cmdash_tools.parallel): the field, the camera, its own renderer."""
     cam = load_camera()
-    return load_field(), cam, FieldRenderer(cam, supersample), seed, coeffs, math.radians(roll_deg), variation
+    return (load_field(), cam, FieldRenderer(cam, supersample), seed, coeffs, math.radians(roll_deg), variation,
+            landmark_share)
 
 
 def _render_work(state, k: int) -> tuple:
     """Frame k, drawn from its own stream: (yuv, mask, camera pose, robot pose, truth, its spec as JSON)."""
-    fld, cam, renderer, seed, coeffs, roll, variation = state
-    yuv, mask, spec, truth, _ = render_frame(fld, cam, renderer, frame_rng(seed, k), coeffs, roll, variation)
+    fld, cam, renderer, seed, coeffs, roll, variation, landmark_share = state
+    yuv, mask, spec, truth, _ = render_frame(fld, cam, renderer, frame_rng(seed, k), coeffs, roll, variation,
+                                             landmark_share)
     return yuv, mask, spec.T_robot_camera, spec.robot_pose, truth, spec.to_json()
 
 
 def render_field_set(out: str | Path, frames: int, seed: int, roll_deg: float = 3.0, distortion: bool = True,
                      force: bool = False, supersample: int = 3, coefficients_seed: int | None = None,
                      on_frame: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
-                     workers: int | None = 1, dask: str | None = None, variation: bool = True) -> dict:
+                     workers: int | None = 1, dask: str | None = None, variation: bool = True,
+                     landmark_share: float = 0.0) -> dict:
     """Render `frames` frames into the image set `out` (and `out`.distortion.json unless
     distortion=False). `roll_deg` bounds the camera's roll (deg). The distortion is that of synthetic
     camera `coefficients_seed` (default: `seed`), the same camera as a uniform set of that seed. `on_frame(k, yuv, mask)` is
     called after each frame (progress, contact sheets). `workers` / `dask`: how the frames are spread
     (cmdash_tools.parallel); every frame comes from its own random stream, so the set does not depend on it.
     `variation` draws what real fields vary (docs/synth.md "Variation"; False: the plain field).
-    Returns the summary of the command."""
+    `landmark_share` (0-1): the share of frames looking at a goal post or a beacon from 0.3-3 m (at 0,
+    the default, the set is byte for byte what it was without the option). Returns the summary of the command."""
     from ..parallel import map_frames
 
     out = Path(out)
@@ -98,9 +104,12 @@ def render_field_set(out: str | Path, frames: int, seed: int, roll_deg: float = 
     meta = {"generator": {"tool": GENERATOR, "seed": int(seed), "supersample": supersample,
                           "roll_max_deg": float(roll_deg), "distorted": bool(distortion),
                           "distortion_camera": kseed if distortion else None, "variation": bool(variation)}}
+    if landmark_share > 0:  # only then: a set without the option keeps its bytes
+        meta["generator"]["landmark_share"] = float(landmark_share)
     with ImageSetWriter(out, kind="field", camera=cam.intrinsics_dict(), classes=CANONICAL_CLASSES,
                         force=force, extra_meta=meta) as w, \
-            map_frames(frames, _render_init, (int(seed), int(supersample), coeffs, float(roll_deg), bool(variation)),
+            map_frames(frames, _render_init, (int(seed), int(supersample), coeffs, float(roll_deg), bool(variation),
+                                               float(landmark_share)),
                        _render_work,
                        workers, dask) as results:
         for k, (yuv, mask, camera_pose, robot_pose, truth, spec_json) in results:

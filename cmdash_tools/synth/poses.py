@@ -3,7 +3,9 @@ is on the field, the light and the sensor's noise.
 
 Each frame picks a subject so that a set holds what the detectors need: the centre circle seen from
 0.25-1.5 m, another robot at 0.3-1.2 m, the ball at 0.15-2 m, a field corner at 0.3-2.5 m, a point
-on a line at 0.2-2 m, or a free look anywhere. The observer is placed at that distance from the
+on a line at 0.2-2 m, or a free look anywhere. On request (`landmark_share`, 0 by default, which leaves
+every set as it was) a share of the frames looks instead at a goal post or a beacon from 0.3-3 m, the
+range the landmark figures score (issue 16). The observer is placed at that distance from the
 subject with the subject near the middle of the view (bearing and tilt jittered by about the
 half-field of view), its head panned up to +/-1 rad. All lengths mm, angles rad, field frame.
 
@@ -32,6 +34,7 @@ TILT = (0.0, 0.8)
 PAN = (-1.0, 1.0)
 MIN_ROBOT_GAP = 380.0   # centre to centre, mm
 MIN_BALL_GAP = 190.0    # ball centre to a robot's centre, mm
+LANDMARK_RANGE = (300.0, 3000.0)  # the "landmark" subject's distance, mm (the scored range, docs/vision.md)
 
 
 def _neck() -> tuple[float, float]:
@@ -118,14 +121,29 @@ def _clear(p, others, gap) -> bool:
     return all(math.hypot(p[0] - q[0], p[1] - q[1]) >= gap for q in others)
 
 
+def _landmark_target(rng: np.random.Generator, fld: Field) -> tuple[np.ndarray, float]:
+    """A goal post's point or a beacon's axis (field mm), equally likely, and the height (mm) to aim
+    at: the middle of a post (150 mm), a beacon's band border (300 mm)."""
+    posts = [p for g in fld.goals for p in fld.goal_posts(g)]
+    k = int(rng.integers(len(posts) + len(fld.beacons)))
+    if k < len(posts):
+        return np.array(posts[k], float), 150.0
+    return np.array(fld.beacons[k - len(posts)]["position"], float), fld.beacon_border_height
+
+
 def sample_frame(rng: np.random.Generator, fld: Field, roll_max: float = math.radians(3.0),
-                 variation: bool = True) -> FrameSpec:
+                 variation: bool = True, landmark_share: float = 0.0) -> FrameSpec:
     """One frame's observer pose, head angles, other robots, ball, light and noise; with `variation`
     (the default) also what real fields vary (`vary_frame`, docs/synth.md "Variation"), drawn after
-    everything else, so variation=False gives the frames of the renderer before issue 13."""
+    everything else, so variation=False gives the frames of the renderer before issue 13.
+    `landmark_share` (0-1): the share of frames whose subject is a goal post or a beacon; at 0 no
+    draw is made for it, so the frames are those of the sampler without it."""
     names = [n for n, _ in SUBJECTS]
     w = np.array([p for _, p in SUBJECTS])
-    subject = str(rng.choice(names, p=w / w.sum()))
+    if landmark_share > 0 and rng.uniform() < landmark_share:
+        subject = "landmark"
+    else:
+        subject = str(rng.choice(names, p=w / w.sum()))
     robots: list[Robot] = []
     ball = None
     target_z = 0.0
@@ -151,6 +169,9 @@ def sample_frame(rng: np.random.Generator, fld: Field, roll_max: float = math.ra
         s = fld.lines[int(rng.integers(len(fld.lines)))]
         target = s.start + rng.uniform() * (s.end - s.start)
         dist = rng.uniform(200.0, 2000.0)
+    elif subject == "landmark":
+        target, target_z = _landmark_target(rng, fld)
+        dist = rng.uniform(*LANDMARK_RANGE)
     else:
         target = _random_on_field(rng, fld, 200.0)
         dist = 0.0

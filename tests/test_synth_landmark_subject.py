@@ -1,0 +1,75 @@
+"""The sampler's "landmark" subject (issue 16) and the one home of the beacon and goal geometry.
+
+The digests pin renders and their goal / beacon truth byte for byte: they were taken before the
+beacon geometry moved into synth/scene.py (one home for the renderer and the truth), so a change to
+either side that alters a pixel, a mask label or a truth number fails here.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+
+import numpy as np
+import pytest
+
+from cmdash_tools.model.camera import load_camera
+from cmdash_tools.model.field import load_field
+from cmdash_tools.synth import poses
+from cmdash_tools.synth.field import frame_rng, render_frame
+from cmdash_tools.synth.render import FieldRenderer
+
+# (seed, frames, landmark_share) -> sha256 over each frame's YUV, mask and goal / beacon truth
+# (supersample 1, no distortion). Seed 6 at share 1 holds 3 beacons and 7 posts in view.
+DIGESTS = {
+    (3, 3, 0.0): "53476916ad36423252b45021ae5ac6683b8fc7ca1f80e340f892a36ff4d6d2f4",
+    (6, 6, 1.0): "09feb16f72cd637b7c1cbb5b5512f9912f428ecc39b3c3bbfefc65a86f52ff0b",
+}
+
+
+def _digest(seed: int, frames: int, share: float) -> tuple[str, list]:
+    fld, cam = load_field(), load_camera()
+    r = FieldRenderer(cam, 1)
+    h = hashlib.sha256()
+    subjects = []
+    for k in range(frames):
+        yuv, mask, spec, truth, _ = render_frame(fld, cam, r, frame_rng(seed, k), None, math.radians(3), True, share)
+        h.update(yuv.tobytes())
+        h.update(mask.tobytes())
+        h.update(json.dumps({"goals": truth.get("goals"), "beacons": truth.get("beacons")}, sort_keys=True).encode())
+        subjects.append(spec.subject)
+    return h.hexdigest(), subjects
+
+
+@pytest.mark.parametrize("key", sorted(DIGESTS))
+def test_renders_and_landmark_truth_are_unchanged(key):
+    digest, subjects = _digest(*key)
+    assert digest == DIGESTS[key]
+    assert (set(subjects) == {"landmark"}) == (key[2] == 1.0)
+
+
+def test_share_zero_draws_nothing_extra():
+    """At share 0 the sampler makes no draw for the option: every later draw is as without it."""
+    fld = load_field()
+    for k in range(20):
+        a, b = frame_rng(9, k), frame_rng(9, k)
+        sa = poses.sample_frame(a, fld, math.radians(3), True)
+        sb = poses.sample_frame(b, fld, math.radians(3), True, 0.0)
+        assert sa.to_json() == sb.to_json() and a.uniform() == b.uniform()
+
+
+def test_landmark_subject_looks_at_a_post_or_beacon_in_range():
+    fld = load_field()
+    targets = [np.asarray(p, float) for g in fld.goals for p in fld.goal_posts(g)]
+    targets += [np.asarray(b["position"], float) for b in fld.beacons]
+    seen = 0
+    for k in range(40):
+        s = poses.sample_frame(frame_rng(12, k), fld, math.radians(3), True, 1.0)
+        if s.subject != "landmark":  # no placement found: a free look
+            continue
+        seen += 1
+        obs = np.asarray(s.robot_pose[:2])
+        d = min(float(np.hypot(*(t - obs))) for t in targets)
+        assert poses.LANDMARK_RANGE[0] - 1 <= d <= poses.LANDMARK_RANGE[1] + 1
+    assert seen >= 30
