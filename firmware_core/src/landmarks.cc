@@ -22,6 +22,17 @@ void pixel_ray(const Camera& c, double u, double v, double r[3]) {
 }
 }  // namespace
 
+bool ray_bearing(const Camera& camera, double u, double v, double bearing[2], double* slope) {
+  double r[3];
+  pixel_ray(camera, u, v, r);
+  const double hr = std::hypot(r[0], r[1]);
+  if (hr < 1e-9) return false;
+  bearing[0] = r[0] / hr;
+  bearing[1] = r[1] / hr;
+  *slope = r[2] / hr;
+  return true;
+}
+
 bool vertical_range(const Camera& camera, const double* u, const double* v, const double* z, int n,
                     double* range, double bearing[2], double* rms_mm) {
   if (n < 1) return false;

@@ -93,6 +93,28 @@ void LandmarkDetector::find_beacons(const Segmenter& seg, const Camera& camera) 
   }
 }
 
+// The runs of one class along the axis samples 0..n-1, a run of at most axis_gap_px samples of
+// another class (inside the image) between two of the same class bridged; returns their number.
+int LandmarkDetector::axis_runs(int n) {
+  int nr = 0;
+  for (int i = 0; i < n; ++i) {
+    const int c = axis_[static_cast<std::size_t>(i)];
+    AxisRun* last = nr > 0 ? &axis_runs_[static_cast<std::size_t>(nr - 1)] : nullptr;
+    if (last != nullptr && last->cls == c) {
+      last->i1 = i;
+      continue;
+    }
+    if (nr >= 2 && c >= 0 && last->cls >= 0 && last->i1 - last->i0 + 1 <= params_.axis_gap_px &&
+        axis_runs_[static_cast<std::size_t>(nr - 2)].cls == c) {
+      --nr;
+      axis_runs_[static_cast<std::size_t>(nr - 1)].i1 = i;
+      continue;
+    }
+    axis_runs_[static_cast<std::size_t>(nr++)] = AxisRun{c, i, i};
+  }
+  return nr;
+}
+
 // Steps 2-4 for one pair: `top` above `bottom` in the image.
 bool LandmarkDetector::measure_beacon(const Region& top, const Region& bottom, int top_cls, int bottom_cls,
                                       const Camera& camera, BeaconPercept* out) {
@@ -103,35 +125,32 @@ bool LandmarkDetector::measure_beacon(const Region& top, const Region& bottom, i
   const int n = static_cast<int>(axis_.size());
   const int s0 = n / 2;
   for (int i = 0; i < n; ++i) axis_[static_cast<std::size_t>(i)] = static_cast<std::int16_t>(cls_at(cu + (i - s0) * eu, cv + (i - s0) * ev));
-  // Runs of one class; short unnamed (class 0) gaps inside a class are bridged.
-  int nr = 0;
-  for (int i = 0; i < n; ++i) {
-    const int c = axis_[static_cast<std::size_t>(i)];
-    if (nr > 0 && axis_runs_[static_cast<std::size_t>(nr - 1)].cls == c) {
-      axis_runs_[static_cast<std::size_t>(nr - 1)].i1 = i;
-      continue;
+  // Runs of one class. Where two colours meet, the lens blur mixes them over a pixel or two, and a
+  // mixed pixel takes whatever class lies between them in colour space (yellow and pink make orange,
+  // sky-blue and pink white or blue), so a short run of any class inside a band is bridged.
+  const int nr = axis_runs(n);
+  auto run = [&](int k) -> const AxisRun& { return axis_runs_[static_cast<std::size_t>(k)]; };
+  auto len = [&](int k) { return run(k).i1 - run(k).i0 + 1; };
+  // From run k in direction dir (+1 up, -1 down), the first run of class `want` past at most `gap`
+  // pixels of other classes inside the image (want < 0: the first run that is inside the image).
+  auto next_run = [&](int k, int dir, int want, double gap) -> int {
+    int skipped = 0;
+    for (int j = k + dir; j >= 0 && j < nr; j += dir) {
+      if (run(j).cls == -1) return -1;  // the image's edge
+      if (want < 0 || run(j).cls == want) return j;
+      skipped += len(j);
+      if (skipped > gap) return -1;
     }
-    // Bridge: ... A, gap of 0s (<= axis_gap_px), A  ->  one run of A.
-    if (nr >= 2 && axis_runs_[static_cast<std::size_t>(nr - 1)].cls == 0 && axis_runs_[static_cast<std::size_t>(nr - 2)].cls == c &&
-        axis_runs_[static_cast<std::size_t>(nr - 1)].i1 - axis_runs_[static_cast<std::size_t>(nr - 1)].i0 + 1 <= params_.axis_gap_px) {
-      --nr;
-      axis_runs_[static_cast<std::size_t>(nr - 1)].i1 = i;
-      continue;
-    }
-    axis_runs_[static_cast<std::size_t>(nr++)] = AxisRun{c, i, i};
-  }
-  // The bottom band's run directly below the top band's (at most band_gap_px unnamed between), nearest the middle.
+    return -1;
+  };
+  // The bottom band's run below the top band's (at most band_gap_px mixed pixels between), nearest the middle.
   int kb = -1, kt = -1;
   double best = 1e30;
   for (int k = 0; k + 1 < nr; ++k) {
-    const AxisRun& a = axis_runs_[static_cast<std::size_t>(k)];
-    if (a.cls != bottom_cls) continue;
-    int j = k + 1;
-    if (axis_runs_[static_cast<std::size_t>(j)].cls == 0 && j + 1 < nr &&
-        axis_runs_[static_cast<std::size_t>(j)].i1 - axis_runs_[static_cast<std::size_t>(j)].i0 + 1 <= params_.band_gap_px)
-      ++j;
-    if (axis_runs_[static_cast<std::size_t>(j)].cls != top_cls) continue;
-    const double border = 0.5 * (a.i1 + axis_runs_[static_cast<std::size_t>(j)].i0);
+    if (run(k).cls != bottom_cls) continue;
+    const int j = next_run(k, +1, top_cls, params_.band_gap_px);
+    if (j < 0) continue;
+    const double border = 0.5 * (run(k).i1 + run(j).i0);
     if (std::fabs(border - s0) < best) {
       best = std::fabs(border - s0);
       kb = k;
@@ -139,8 +158,8 @@ bool LandmarkDetector::measure_beacon(const Region& top, const Region& bottom, i
     }
   }
   if (kb < 0) return false;
-  const AxisRun& rb = axis_runs_[static_cast<std::size_t>(kb)];
-  const AxisRun& rt = axis_runs_[static_cast<std::size_t>(kt)];
+  const AxisRun& rb = run(kb);
+  const AxisRun& rt = run(kt);
   // The heights the image shows along the axis, each where two named colours meet.
   double us[4], vs[4], zs[4];
   int nc = 0;
@@ -151,28 +170,16 @@ bool LandmarkDetector::measure_beacon(const Region& top, const Region& bottom, i
     ++nc;
   };
   add(0.5 * (rb.i1 + rt.i0), params_.beacon_border_mm);
-  // The next named run beyond `k` in direction `dir` (+1 up, -1 down), at most axis_gap_px unnamed between.
-  auto next_run = [&](int k, int dir) -> int {
-    int j = k + dir;
-    if (j < 0 || j >= nr) return -1;
-    if (axis_runs_[static_cast<std::size_t>(j)].cls == 0) {
-      const AxisRun& g = axis_runs_[static_cast<std::size_t>(j)];
-      if (g.i1 - g.i0 + 1 > params_.axis_gap_px) return -1;
-      j += dir;
-      if (j < 0 || j >= nr) return -1;
-    }
-    return j;
-  };
-  const int above = next_run(kt, +1);
-  if (above >= 0 && axis_runs_[static_cast<std::size_t>(above)].cls >= 0)
-    add(0.5 * (rt.i1 + axis_runs_[static_cast<std::size_t>(above)].i0), params_.beacon_height_mm);
-  const int below = next_run(kb, -1);
-  if (below >= 0 && axis_runs_[static_cast<std::size_t>(below)].cls == classes_.white) {
-    const AxisRun& w = axis_runs_[static_cast<std::size_t>(below)];
+  // The top band's end: whatever follows it inside the image (not where the image cuts it).
+  const int above = next_run(kt, +1, -1, 0);
+  if (above >= 0 && (len(above) > params_.axis_gap_px || next_run(above, +1, -1, 0) >= 0))
+    add(rt.i1 + 0.5, params_.beacon_height_mm);
+  const int below = next_run(kb, -1, classes_.white, params_.axis_gap_px);
+  if (below >= 0) {
+    const AxisRun& w = run(below);
     add(0.5 * (w.i1 + rb.i0), params_.beacon_base_mm);
-    const int foot = next_run(below, -1);
-    if (foot >= 0 && axis_runs_[static_cast<std::size_t>(foot)].cls == classes_.green)
-      add(0.5 * (axis_runs_[static_cast<std::size_t>(foot)].i1 + w.i0), 0.0);
+    const int foot = next_run(below, -1, classes_.green, params_.axis_gap_px);
+    if (foot >= 0) add(0.5 * (run(foot).i1 + w.i0), 0.0);
   }
   // Step 3: the range of the beacon's surface.
   double d = 0, bearing[2] = {1, 0}, rms = 0;
@@ -212,17 +219,12 @@ bool LandmarkDetector::measure_beacon(const Region& top, const Region& bottom, i
     cues = nc;
   } else {
     // The bands' width against the diameter (the wider band: the other may be partly hidden).
-    double r[3];
-    const double k[3] = {(us[0] - camera.cx) / camera.fx, (vs[0] - camera.cy) / camera.fy, 1.0};
-    for (int i = 0; i < 3; ++i) r[i] = camera.T[i][0] * k[0] + camera.T[i][1] * k[1] + camera.T[i][2] * k[2];
-    const double hr = std::hypot(r[0], r[1]);
-    if (hr < 1e-9) return false;
-    bearing[0] = r[0] / hr;
-    bearing[1] = r[1] / hr;
+    double slope;
+    if (!ray_bearing(camera, us[0], vs[0], bearing, &slope)) return false;
     const double wpx = std::max(bbox_w(top), bbox_w(bottom));
     d = camera.fx * 2.0 * params_.beacon_radius_mm / wpx;
     // At that range the band border must show at its height (else the pair is no beacon).
-    const double zb = camera.T[2][3] + d * r[2] / hr;
+    const double zb = camera.T[2][3] + d * slope;
     if (std::fabs(zb - params_.beacon_border_mm) > 1.5 * d / camera.fy + 25.0) return false;
   }
   // The bands must be as wide as a beacon there (a wider pair is something else coloured so).
@@ -231,6 +233,16 @@ bool LandmarkDetector::measure_beacon(const Region& top, const Region& bottom, i
   const bool cut = touches_border(top, width_, height_) || touches_border(bottom, width_, height_);
   if (wpx > params_.band_size_ratio * want + 1.0) return false;
   if (!cut && wpx * params_.band_size_ratio + 1.0 < want) return false;
+  // A band cut by the image's left or right edge shows part of the beacon's width, and the axis
+  // sampled through its middle is off the beacon's: the axis is half the beacon's image width in from
+  // the bands' other side (the range, from heights along a vertical of the surface, barely changes).
+  const int bx0 = std::min(top.x0, bottom.x0), bx1 = std::max(top.x1, bottom.x1);
+  if ((bx0 == 0) != (bx1 == width_ - 1)) {
+    const double half = camera.fx * params_.beacon_radius_mm / (d + params_.beacon_radius_mm);  // px
+    const double ua = bx0 == 0 ? bx1 + 0.5 - half : bx0 - 0.5 + half;
+    double slope;
+    if (!ray_bearing(camera, ua, vs[0], bearing, &slope)) return false;
+  }
   // Step 4: the axis lies one radius behind the surface.
   const double D = d + params_.beacon_radius_mm;
   out->ground[0] = camera.T[0][3] + D * bearing[0];

@@ -53,11 +53,11 @@ struct LandmarkParams {
   // Beacons.
   int min_band_area = 3;             // px: smaller regions are no band
   int max_band_regions = 12;         // the largest regions of each colour considered
-  double band_gap_px = 2.0;          // the bands' facing ends may be this far apart (mixed pixels)
+  double band_gap_px = 2.0;          // the bands' facing ends may be this far apart (mixed pixels, of any class)
   double band_width_ratio = 2.5;     // the wider band over the narrower one, at most
   double band_size_ratio = 2.0;      // a band's width against the beacon's diameter at its range: within
                                      // [1 / ratio, ratio] (an occluded or cut band is only checked above)
-  int axis_gap_px = 1;               // unnamed pixels bridged along the axis (mixed borders)
+  int axis_gap_px = 1;               // pixels of another class bridged along the axis (mixed borders)
   // Goals.
   int min_goal_area = 8;             // px: the goal's largest region at least this big
   double goal_region_share = 0.02;   // other regions of its colour join it from this share of its area
@@ -109,6 +109,10 @@ const char* landmark_status_name(LandmarkStatus s);
 bool vertical_range(const Camera& camera, const double* u, const double* v, const double* z, int n,
                     double* range, double bearing[2], double* rms_mm);
 
+// The bearing (unit, robot frame) of the ray through pixel (u, v) and its slope (its z over its
+// horizontal length). False when the ray is vertical.
+bool ray_bearing(const Camera& camera, double u, double v, double bearing[2], double* slope);
+
 // The image direction (unit, pixels) in which a vertical line in the world rises at pixel (u, v).
 void image_up(const Camera& camera, double u, double v, double* du, double* dv);
 
@@ -142,6 +146,7 @@ class LandmarkDetector {
   bool carpet_below(int u, int v) const;
   int cls_at(double u, double v) const;  // class at the nearest pixel, -1 outside the image
   bool used(int region) const;
+  int axis_runs(int n);
 
   LandmarkParams params_;
   LandmarkClasses classes_;
