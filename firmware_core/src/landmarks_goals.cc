@@ -60,7 +60,7 @@ void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int
         top_[k] = v;
         break;
       }
-    contact_[k] = carpet_below(u, bottom_[k]);
+    contact_[k] = carpet_below(u, bottom_[k], camera);
     top_ok_[k] = top_[k] > 0 && map_->row(top_[k] - 1)[u] != cls;
   }
   // Steps 3-4: a post at each end; one post when both ends find the same.
@@ -84,14 +84,27 @@ void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int
 }
 
 // Whether the ground follows below pixel (u, v): within contact_search_px unnamed pixels and a field
-// line (the goal line runs along the posts' front: its white, at most line_px, lies between), green.
-bool LandmarkDetector::carpet_below(int u, int v) const {
+// line's white (the goal line runs along the posts' front, their base on its outer edge), green. The
+// line's white is at most as many rows as a line_width_mm strip of ground there, along the view (a
+// line crossing the view), and a mixed pixel: a robot's white in front of a post is taller. A line
+// seen obliquely shows more rows in a column, and its post's base is then missed (docs/landmarks.md).
+bool LandmarkDetector::carpet_below(int u, int v, const Camera& camera) const {
+  int line_rows = 1;
+  double gx, gy;
+  if (camera.ground_point(u, v + 0.5, &gx, &gy)) {
+    const double dx = gx - camera.T[0][3], dy = gy - camera.T[1][3], r = std::hypot(dx, dy);
+    const double s = r > params_.line_width_mm ? (r - params_.line_width_mm) / r : 0.0;
+    const double q[3] = {camera.T[0][3] + s * dx, camera.T[1][3] + s * dy, 0.0};
+    double qu, qv;
+    if (camera.project(q, &qu, &qv) && qv > v) line_rows = static_cast<int>(std::ceil(qv - (v + 0.5))) + 1;
+    else line_rows = height_;  // the strip reaches under the camera: all the rows below
+  }
   int unnamed = 0, white = 0;
   for (int r = v + 1; r < height_; ++r) {
     const int c = map_->row(r)[u];
     if (c == classes_.green) return true;
     if (c == 0 && ++unnamed <= params_.contact_search_px) continue;
-    if (c == classes_.white && ++white <= params_.line_px) continue;
+    if (c == classes_.white && ++white <= line_rows) continue;
     return false;
   }
   return false;
@@ -108,8 +121,14 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
     if (bottom_[k] >= 0 && contact_[k] && !top_ok_[k]) extent = false;
   }
   auto metric = [&](std::size_t k) { return extent ? bottom_[k] - top_[k] + 1 : bottom_[k]; };
+  // Outwards of a post only the side wall's outer face can show, at most the goal's depth long and
+  // receding from the post: the post lies within that depth's image width (at the post's range) of
+  // the goal's end. Where the image cuts the goal, its end is out of view and the scan is not bounded.
+  const bool cut = u_begin == 0 || u_begin == width_ - 1;
+  double reach = 1e30;  // columns from the end the post may lie, at the best column's range
   int best = -1, p0 = -1, p1 = -1;  // the best column's metric and its columns (p0 the outermost)
   for (int u = u_begin; u != u_end + step; u += step) {
+    if (std::abs(u - u_begin) > reach) break;
     const std::size_t k = static_cast<std::size_t>(u);
     if (bottom_[k] < 0 || !contact_[k]) continue;  // hidden (a robot in front) or no goal there
     const int m = metric(k);
@@ -117,6 +136,11 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
     if (m > best) {
       best = m;
       p0 = p1 = u;
+      double gx, gy;
+      if (!cut && camera.ground_point(u, bottom_[k] + 0.5, &gx, &gy)) {
+        const double r = std::hypot(gx - camera.T[0][3], gy - camera.T[1][3]);
+        reach = camera.fx * (params_.goal_depth_mm + params_.goal_wall_mm) / std::max(r, 1.0) + 1.0;
+      }
     } else if (m == best && std::abs(u - p1) <= 1) {
       p1 = u;
     } else if (best >= 0 && m < best - rise) {
@@ -132,8 +156,13 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   if (std::min(p0, p1) == 0 || std::max(p0, p1) == width_ - 1) return false;
   const int uo = p0 - step;
   if (uo < 0 || uo >= width_) return false;
-  // One row lower: beside a far post the carpet ends a pixel or so behind it (the floor beyond).
-  if (!carpet_below(uo, vbase)) return false;
+  // Outwards of the post the ground goes on: the column there meets the carpet itself, where the
+  // goal shows there and ends no lower than the post; or the carpet lies beside the post's base (one
+  // row lower: beside a far post the carpet ends a pixel or so behind it, the floor beyond; the
+  // goal's last column is often a mixed one, its lowest pixel above the carpet).
+  const std::size_t ko = static_cast<std::size_t>(uo);
+  const bool goal_out = uo >= g.bbox[0] && uo <= g.bbox[2] && bottom_[ko] >= 0;
+  if (!(goal_out && contact_[ko] && bottom_[ko] <= vbase + 1) && !carpet_below(uo, vbase, camera)) return false;
   const double uc = 0.5 * (p0 + p1), vb = vbase + 0.5;
   // The base on the ground, and, where the post's top is in the image, the top at the goal's height.
   double gx, gy;
@@ -144,8 +173,9 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   out->top_cue = false;
   const int um = static_cast<int>(std::floor(uc + 0.5));
   const std::size_t km = static_cast<std::size_t>(um);
-  // The post rises above the camera (300 mm over at most 290): its colour crosses the horizon.
-  if (top_[km] < 0 || camera.below_horizon(uc, top_[km] - 0.5) >= 0) return false;
+  // The post rises above the camera (300 mm over at most 290): its colour crosses the horizon, or
+  // leaves the image upwards.
+  if (top_[km] < 0 || (top_[km] > 0 && camera.below_horizon(uc, top_[km] - 0.5) >= 0)) return false;
   if (top_ok_[km] && top_[km] >= 0) {
     const double us[2] = {uc, uc}, vs[2] = {vb, top_[km] - 0.5}, zs[2] = {0.0, params_.goal_height_mm};
     double d2, b2[2], rms;

@@ -49,6 +49,8 @@ struct LandmarkParams {
   double beacon_base_mm = 200.0;     // top of the white base
   double beacon_radius_mm = 50.0;
   double goal_height_mm = 300.0;
+  double goal_depth_mm = 300.0;      // mouth to back wall
+  double goal_wall_mm = 20.0;        // a side wall's thickness (its front face is the post)
   double post_spacing_mm = 820.0;    // between a goal's two post points
   // Beacons.
   int min_band_area = 3;             // px: smaller regions are no band
@@ -63,8 +65,8 @@ struct LandmarkParams {
   double goal_region_share = 0.02;   // other regions of its colour join it from this share of its area
   int contact_search_px = 2;         // below a column's lowest goal pixel, the carpet within this many
                                      // pixels (unnamed mixed pixels between)
-  int line_px = 5;                   // ... and a field line's white up to this many pixels (the goal line
-                                     // runs right in front of the posts)
+  double line_width_mm = 30.0;       // ... past a field line's white, at most this wide on the ground (the rules'
+                                     // 25 mm, painted up to 30; the goal line runs right in front of the posts)
   double post_rise_px = 1.0;         // the outline rising this far from a post ends the search for it
   double post_rise_rel = 0.0;        // ... or this share of the post's image height (or the goal's), when larger
   double post_height_ratio = 1.5;    // a post's image height against the goal's height at its range
@@ -143,7 +145,7 @@ class LandmarkDetector {
                       BeaconPercept* out);
   void find_goal(const Segmenter& seg, const Camera& camera, int cls, LandmarkColor color);
   bool find_post(const GoalPercept& g, bool left, const Camera& camera, PostPercept* out) const;
-  bool carpet_below(int u, int v) const;
+  bool carpet_below(int u, int v, const Camera& camera) const;
   int cls_at(double u, double v) const;  // class at the nearest pixel, -1 outside the image
   bool used(int region) const;
   int axis_runs(int n);
