@@ -86,7 +86,7 @@ void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int
 // Whether the ground follows below pixel (u, v): within contact_search_px unnamed pixels and a field
 // line's white (the goal line runs along the posts' front, their base on its outer edge), green. The
 // line's white is at most as many rows as a line_width_mm strip of ground there, along the view (a
-// line crossing the view), and a mixed pixel: a robot's white in front of a post is taller. A line
+// line crossing the view), and a mixed pixel at each edge: a robot's white in front of a post is taller. A line
 // seen obliquely shows more rows in a column, and its post's base is then missed (docs/landmarks.md).
 bool LandmarkDetector::carpet_below(int u, int v, const Camera& camera) const {
   int line_rows = 1;
@@ -96,7 +96,7 @@ bool LandmarkDetector::carpet_below(int u, int v, const Camera& camera) const {
     const double s = r > params_.line_width_mm ? (r - params_.line_width_mm) / r : 0.0;
     const double q[3] = {camera.T[0][3] + s * dx, camera.T[1][3] + s * dy, 0.0};
     double qu, qv;
-    if (camera.project(q, &qu, &qv) && qv > v) line_rows = static_cast<int>(std::ceil(qv - (v + 0.5))) + 1;
+    if (camera.project(q, &qu, &qv) && qv > v) line_rows = static_cast<int>(std::ceil(qv - (v + 0.5))) + 2;
     else line_rows = height_;  // the strip reaches under the camera: all the rows below
   }
   int unnamed = 0, white = 0;
@@ -106,6 +106,18 @@ bool LandmarkDetector::carpet_below(int u, int v, const Camera& camera) const {
     if (c == 0 && ++unnamed <= params_.contact_search_px) continue;
     if (c == classes_.white && ++white <= line_rows) continue;
     return false;
+  }
+  return false;
+}
+
+// Whether the first named class below pixel (u, v), past at most contact_search_px unnamed pixels,
+// is the ground's: green or white.
+bool LandmarkDetector::ground_colour_below(int u, int v) const {
+  int unnamed = 0;
+  for (int r = v + 1; r < height_; ++r) {
+    const int c = map_->row(r)[u];
+    if (c == 0 && ++unnamed <= params_.contact_search_px) continue;
+    return c == classes_.green || c == classes_.white;
   }
   return false;
 }
@@ -127,6 +139,7 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   const bool cut = u_begin == 0 || u_begin == width_ - 1;
   double reach = 1e30;  // columns from the end the post may lie, at the best column's range
   int best = -1, p0 = -1, p1 = -1;  // the best column's metric and its columns (p0 the outermost)
+  bool fell = false;                // the outline was seen to recede past the best
   for (int u = u_begin; u != u_end + step; u += step) {
     if (std::abs(u - u_begin) > reach) break;
     const std::size_t k = static_cast<std::size_t>(u);
@@ -144,6 +157,7 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
     } else if (m == best && std::abs(u - p1) <= 1) {
       p1 = u;
     } else if (best >= 0 && m < best - rise) {
+      fell = true;
       break;
     }
   }
@@ -156,6 +170,25 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   if (std::min(p0, p1) == 0 || std::max(p0, p1) == width_ - 1) return false;
   const int uo = p0 - step;
   if (uo < 0 || uo >= width_) return false;
+  // The post is the nearest part at its end, so the outline must be seen to recede on both sides
+  // of it: inwards, within two columns (one may be lost to noise), the goal ends on the ground's
+  // colours, green or a line's white however long (a line seen obliquely), not on a ball or robot in
+  // front, behind which the outline may come nearer still ...
+  for (int j = 1; j <= 2; ++j) {
+    const int ui = p1 + j * step;
+    if (ui < g.bbox[0] || ui > g.bbox[2]) break;
+    const int vi = bottom_[static_cast<std::size_t>(ui)];
+    if (vi >= 0 && ground_colour_below(ui, vi)) break;
+    if (j == 2) return false;
+  }
+  // ... where the image cuts the goal's other end right past the post, the outline seen receding
+  // before it (else the nearest part may lie beyond that edge) ...
+  if (!fell && (u_end == 0 || u_end == width_ - 1) && std::abs(p1 - u_end) <= 2) return false;
+  // ... and, where the image cuts the goal at that end, the column outwards shows no goal or the goal
+  // meeting the carpet and receding (else the nearest part may lie beyond the image's edge).
+  if (cut && bottom_[static_cast<std::size_t>(uo)] >= 0 &&
+      (!contact_[static_cast<std::size_t>(uo)] || metric(static_cast<std::size_t>(uo)) >= best - std::max(params_.post_rise_px, 1.0)))
+    return false;
   // Outwards of the post the ground goes on: the column there meets the carpet itself, where the
   // goal shows there and ends no lower than the post; or the carpet lies beside the post's base (one
   // row lower: beside a far post the carpet ends a pixel or so behind it, the floor beyond; the
