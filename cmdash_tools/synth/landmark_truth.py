@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .scene import OBJ_BEACON, OBJ_GOAL
+from .scene import OBJ_BEACON, OBJ_GOAL, beacon_hit, beacon_part
 
 POINT_TOL_MM = 5.0
 POST_SAMPLES = 13
@@ -103,23 +103,14 @@ class LandmarkTruth:
         uu, vv = uu.ravel().astype(float), vv.ravel().astype(float)
         rays_r = self.cam.rays(uu, vv)
         o_r = self.cam.T_robot_camera[:3, 3]
-        dx, dy = rays_r[:, 0], rays_r[:, 1]
-        ox, oy = o_r[0] - pr[0], o_r[1] - pr[1]
-        a = dx * dx + dy * dy
-        b = 2 * (ox * dx + oy * dy)
-        c = ox * ox + oy * oy - R * R
-        disc = b * b - 4 * a * c
-        ok = (disc >= 0) & (a > 1e-12)
-        t = (-b - np.sqrt(np.where(ok, disc, 0.0))) / (2 * np.where(a > 1e-12, a, 1.0))
-        z = o_r[2] + t * rays_r[:, 2]
-        ok &= (t > 0) & (z >= 0) & (z <= H)
-        p_r = o_r + t[:, None] * rays_r
+        t, ok, z = beacon_hit(o_r, rays_r, pr, R, H)
+        p_r = o_r + np.where(ok, t, 0.0)[:, None] * rays_r
         p_f = np.column_stack([self.ft.to_field(p_r[:, :2]), p_r[:, 2]])
         return uu[ok], vv[ok], z[ok], p_f[ok]
 
     def beacons(self) -> list[dict]:
         f = self.field
-        border, base = f.beacon_border_height, f.beacon_base_height
+        border = f.beacon_border_height
         out = []
         for b in f.beacons:
             pos = np.array(b["position"], float)
@@ -138,7 +129,8 @@ class LandmarkTruth:
                 # The beacon itself is the nearest hit at t = 1; anything nearer hides it.
                 near = hits.t >= 1.0 - POINT_TOL_MM / np.maximum(np.linalg.norm(D, axis=1), 1.0)
                 seen[j] = near & (hits.obj == OBJ_BEACON)
-            parts = [z >= border, (z >= base) & (z < border), z < base]
+            part = beacon_part(f, z)
+            parts = [part == 0, part == 1, part == 2]
             shares = [float(seen[m].sum()) / max(int(m.sum()), 1) for m in parts]
             counts = [int(seen[m].sum()) for m in parts[:2]]
             if sum(counts) == 0:

@@ -228,6 +228,31 @@ def _value_noise(x: np.ndarray, y: np.ndarray, seed: int) -> np.ndarray:
     return (a + (b - a) * fx) * (1 - fy) + (c + (d - c) * fx) * fy
 
 
+def beacon_hit(o: np.ndarray, D: np.ndarray, pos, radius: float, height: float):
+    """Where rays o + t D (o (3,), D (N, 3), one frame, mm) first meet a beacon: a vertical cylinder
+    of `radius` about the axis through pos (x, y), from the ground to `height`. Returns (t, ok, z) per
+    ray: t the ray parameter of the hit (inf where it misses), ok whether it hits, z the height of the
+    hit (mm; meaningful where ok). The renderer and the truth (landmark_truth.py) both use it."""
+    dx, dy = D[:, 0], D[:, 1]
+    ox, oy = o[0] - pos[0], o[1] - pos[1]
+    a = dx * dx + dy * dy
+    b = 2 * (ox * dx + oy * dy)
+    c = ox * ox + oy * oy - radius * radius
+    disc = b * b - 4 * a * c
+    ok = (disc >= 0) & (a > 1e-12)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = (-b - np.sqrt(np.where(ok, disc, 0.0))) / (2 * a)
+    z = o[2] + t * D[:, 2]
+    ok &= (t > 1e-9) & (z >= 0) & (z <= height)
+    return np.where(ok, t, np.inf), ok, z
+
+
+def beacon_part(fld: Field, z: np.ndarray) -> np.ndarray:
+    """Which part of a beacon each height z (mm) is on: 0 the top band (bands[0]), 1 the band below it,
+    2 the white base (docs/formats.md: base 0-200 mm, bands 200-300 and 300-400 mm)."""
+    return np.where(z >= fld.beacon_border_height, 0, np.where(z >= fld.beacon_base_height, 1, 2))
+
+
 class Scene:
     """The field with one frame's robots, ball and light. Build once per frame; cast any number of rays."""
 
@@ -517,26 +542,12 @@ class Scene:
             idx = self._cull(np.array([pos[0], pos[1], H / 2]), math.hypot(R, H / 2))
             if not len(idx):
                 continue
-            dx, dy = D[idx, 0], D[idx, 1]
-            ox, oy = o[0] - pos[0], o[1] - pos[1]
-            a = dx * dx + dy * dy
-            b = 2 * (ox * dx + oy * dy)
-            c = ox * ox + oy * oy - R * R
-            disc = b * b - 4 * a * c
-            ok = (disc >= 0) & (a > 1e-12)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                t = (-b - np.sqrt(np.where(ok, disc, 0.0))) / (2 * a)
-            z = o[2] + t * D[idx, 2]
-            ok &= (t > 1e-9) & (z >= 0) & (z <= H)
-            t = np.where(ok, t, np.inf)
-            nx = (ox + t * dx) / R
-            ny = (oy + t * dy) / R
+            t, ok, z = beacon_hit(o, D[idx], pos, R, H)
+            nx = (o[0] - pos[0] + t * D[idx, 0]) / R
+            ny = (o[1] - pos[1] + t * D[idx, 1]) / R
             nrm = np.column_stack([np.nan_to_num(nx), np.nan_to_num(ny), np.zeros(len(idx))])
-            # bands[0] on top, bands[1] below it, over the white base (docs/formats.md).
-            zz = np.where(ok, z, 0.0)
-            mat = np.where(zz >= f.beacon_border_height, M[bands[0]],
-                           np.where(zz >= f.beacon_base_height, M[bands[1]], M["beacon_white"])).astype(np.int8)
-            hits.take(idx, t, OBJ_BEACON, mat, self._lambert(nrm, 0.7))
+            mat = np.array([M[bands[0]], M[bands[1]], M["beacon_white"]])[beacon_part(f, np.where(ok, z, 0.0))]
+            hits.take(idx, t, OBJ_BEACON, mat.astype(np.int8), self._lambert(nrm, 0.7))
 
     def _sphere(self, o, D, idx, c, r):
         v = o - c
