@@ -234,14 +234,17 @@ bool LandmarkDetector::measure_beacon(const Region& top, const Region& bottom, i
   if (wpx > params_.band_size_ratio * want + 1.0) return false;
   if (!cut && wpx * params_.band_size_ratio + 1.0 < want) return false;
   // A band cut by the image's left or right edge shows part of the beacon's width, and the axis
-  // sampled through its middle is off the beacon's: the axis is half the beacon's image width in from
-  // the bands' other side (the range, from heights along a vertical of the surface, barely changes).
+  // sampled through its middle is off the beacon's. The bands' other side is the silhouette's edge,
+  // a ray tangent to the cylinder: the axis lies asin(R / D) in azimuth from it (D the axis's range),
+  // towards the cut edge (image left is robot left). The range, from heights along a vertical of the
+  // surface, barely changes.
   const int bx0 = std::min(top.x0, bottom.x0), bx1 = std::max(top.x1, bottom.x1);
   if ((bx0 == 0) != (bx1 == width_ - 1)) {
-    const double half = camera.fx * params_.beacon_radius_mm / (d + params_.beacon_radius_mm);  // px
-    const double ua = bx0 == 0 ? bx1 + 0.5 - half : bx0 - 0.5 + half;
-    double slope;
-    if (!ray_bearing(camera, ua, vs[0], bearing, &slope)) return false;
+    double edge[2], slope;
+    if (!ray_bearing(camera, bx0 == 0 ? bx1 + 0.5 : bx0 - 0.5, vs[0], edge, &slope)) return false;
+    const double a = std::asin(std::min(1.0, params_.beacon_radius_mm / (d + params_.beacon_radius_mm))) * (bx0 == 0 ? 1 : -1);
+    bearing[0] = edge[0] * std::cos(a) - edge[1] * std::sin(a);
+    bearing[1] = edge[0] * std::sin(a) + edge[1] * std::cos(a);
   }
   // Step 4: the axis lies one radius behind the surface.
   const double D = d + params_.beacon_radius_mm;

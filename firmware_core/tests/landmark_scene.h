@@ -32,6 +32,7 @@ struct Scene {
   std::vector<Beacon> beacons;
   std::vector<Goal> goals;
   std::vector<Occluder> boxes;
+  double goal_line = 0;  // mm: a white goal line this wide in front of each goal's posts (0: none)
 };
 
 // The ray o + t d against the vertical cylinder of radius r about (cx, cy), 0 <= z <= h: t and z of the entry.
@@ -55,6 +56,10 @@ inline std::uint8_t cast_landmarks(const cmdash::Camera& cam, const Scene& s, do
     const double t = -o[2] / d[2];
     best = t;
     cls = GREEN;
+    // The goal line: its outer edge on the posts' front faces, across the goal's width and beyond.
+    const double x = o[0] + t * d[0], y = o[1] + t * d[1];
+    for (const Goal& g : s.goals)
+      if (s.goal_line > 0 && x >= g.front - s.goal_line && x <= g.front && std::fabs(y - g.cy) <= 1500) cls = WHITE;
   }
   for (const Beacon& b : s.beacons) {
     double t, z;

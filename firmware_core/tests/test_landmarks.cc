@@ -37,6 +37,9 @@ struct Frame {
   }
   cmdash::LandmarkStatus operator()(const Camera& cam, const Scene& s) {
     map = draw(cam, s);
+    return detect_map(cam);
+  }
+  cmdash::LandmarkStatus detect_map(const Camera& cam) {
     EXPECT_EQ(seg.process_class_map(cmdash::make_view(map.data(), kW, kH, 1)), cmdash::SegStatus::Ok);
     return det.detect(seg, cam);
   }
@@ -152,6 +155,96 @@ INSTANTIATE_TEST_SUITE_P(Poses, GoalPosts,
                                            GoalCase{250, 0.1, 0.35, 0.02, 1500, 700},    // from the right
                                            GoalCase{150, 0.0, -0.3, -0.03, 1800, -600},  // from the left
                                            GoalCase{230, 0.2, 0.0, 0.0, 1000, 300}));    // close, one post cut
+
+// The goal line in front of the posts, 25 mm (the rules) and 30 mm (the widest paint), from as near
+// as 0.6 m, where it shows more rows than any fixed pixel count would allow.
+class GoalLine : public ::testing::TestWithParam<GoalCase> {};
+
+TEST_P(GoalLine, PostsOnTheGoalLine) {
+  const GoalCase c = GetParam();
+  const Camera cam = ers7_camera(c.height, c.tilt, c.pan, c.roll);
+  for (double width : {25.0, 30.0}) {
+    Scene s;
+    s.goals.push_back(Goal{c.front, c.cy, SKY});
+    s.goal_line = width;
+    Frame run;
+    ASSERT_EQ(run(cam, s), cmdash::LandmarkStatus::Ok);
+    ASSERT_EQ(run.det.num_goals(), 1);
+    const auto& g = run.det.goals()[0];
+    int in_view = 0, found = 0;
+    for (double py : {c.cy + 410, c.cy - 410}) {
+      double u, v;
+      const double q[3] = {c.front, py, 0};
+      if (!cam.project(q, &u, &v) || u < 1 || u > kW - 2 || v < 0 || v > kH - 2) continue;
+      ++in_view;
+      for (int k = 0; k < g.num_posts; ++k)
+        if (std::hypot(g.posts[k].image[0] - u, g.posts[k].image[1] - v) <= 3.0 && rel_err(g.posts[k].ground, c.front, py) < 0.05)
+          ++found;
+    }
+    EXPECT_GE(in_view, 1);
+    EXPECT_EQ(found, in_view) << "line " << width << " mm";
+    EXPECT_EQ(g.num_posts, in_view);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Poses, GoalLine,
+                         ::testing::Values(GoalCase{200, 0.05, 0.0, 0.0, 2000, 0},
+                                           GoalCase{250, 0.1, 0.35, 0.02, 1500, 700},
+                                           GoalCase{180, 0.3, 0.0, 0.0, 600, 400},     // near, the left post
+                                           GoalCase{160, 0.25, 0.0, 0.0, 700, -380}));  // near, the right post
+
+// Where two bands meet, blur mixes their colours, and the mixed pixels take any class between them
+// (yellow and pink make orange; sky-blue and pink white): the border is still found.
+TEST(Landmarks, BandBorderOfMixedPixelsOfAnyClass) {
+  constexpr std::uint8_t ORANGE = 3;
+  const Camera cam = ers7_camera(200, 0.05);
+  for (int order = 0; order < 2; ++order) {
+    for (std::uint8_t mixed : {ORANGE, WHITE}) {
+      Scene s;
+      s.beacons.push_back(order == 0 ? Beacon{1300, 150, PINK, YELLOW} : Beacon{1300, 150, YELLOW, PINK});
+      Frame run;
+      run.map = draw(cam, s);
+      const std::uint8_t top = s.beacons[0].top, bottom = s.beacons[0].bottom;
+      // One mixed pixel at the border in every column: the top band's lowest.
+      for (int u = 0; u < kW; ++u)
+        for (int v = 1; v < kH; ++v) {
+          std::uint8_t& a = run.map[static_cast<std::size_t>((v - 1) * kW + u)];
+          if (a == top && run.map[static_cast<std::size_t>(v * kW + u)] == bottom) a = mixed;
+        }
+      ASSERT_EQ(run.detect_map(cam), cmdash::LandmarkStatus::Ok);
+      ASSERT_EQ(run.det.num_beacons(), 1) << "order " << order << " mixed class " << int(mixed);
+      const auto& b = run.det.beacons()[0];
+      EXPECT_EQ(b.top, order == 0 ? LandmarkColor::Pink : LandmarkColor::Yellow);
+      EXPECT_LT(rel_err(b.ground, 1300, 150), 0.05);
+      EXPECT_GE(b.cues, 2);
+    }
+  }
+}
+
+// A beacon cut by the image's left or right edge: its axis is half its image width in from the
+// bands' other side, not at the middle of what shows.
+TEST(Landmarks, ABeaconCutByTheImageSideKeepsItsAxis) {
+  const Camera cam = ers7_camera(200, 0.05);
+  for (int side = 0; side < 2; ++side) {
+    // Slide the beacon (1200 mm ahead) sideways until its axis projects 1.5 px inside the edge.
+    double y = 0, u = 0, v = 0;
+    const double p[3] = {1200, 0, 300};
+    for (int i = 0; i < 4000; ++i) {
+      y = (side == 0 ? 1 : -1) * 0.5 * i;
+      const double q[3] = {p[0], y, 300};
+      ASSERT_TRUE(cam.project(q, &u, &v));
+      if (side == 0 ? u <= 1.5 : u >= kW - 2.5) break;
+    }
+    Scene s;
+    s.beacons.push_back(Beacon{1200, y, PINK, SKY});
+    Frame run;
+    ASSERT_EQ(run(cam, s), cmdash::LandmarkStatus::Ok);
+    ASSERT_EQ(run.det.num_beacons(), 1) << "side " << side;
+    const auto& b = run.det.beacons()[0];
+    EXPECT_LT(std::hypot(b.image[0] - u, b.image[1] - v), 1.5) << b.image[0] << " vs " << u;
+    EXPECT_LT(rel_err(b.ground, 1200, y), 0.05);
+  }
+}
 
 TEST(Landmarks, AHiddenPostIsNotReported) {
   const Camera cam = ers7_camera(200, 0.05);
