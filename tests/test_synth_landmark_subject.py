@@ -73,3 +73,20 @@ def test_landmark_subject_looks_at_a_post_or_beacon_in_range():
         d = min(float(np.hypot(*(t - obs))) for t in targets)
         assert poses.LANDMARK_RANGE[0] - 1 <= d <= poses.LANDMARK_RANGE[1] + 1
     assert seen >= 30
+
+
+def test_cli_option_records_the_share_and_refuses_bad_values(tmp_path):
+    from .conftest import run_cli
+
+    out = tmp_path / "lm"
+    res = run_cli(["synth", "field", out, "--frames", 2, "--seed", 6, "--landmark-share", 1, "--supersample", 1,
+                   "--no-distortion", "--json"])
+    assert res.exit_code == 0, res.stderr
+    meta = json.loads((out / "set.json").read_text())
+    assert meta["generator"]["landmark_share"] == 1.0
+    assert all(f["synth"]["subject"] == "landmark" for f in meta["frames"])
+    plain = tmp_path / "plain"
+    assert run_cli(["synth", "field", plain, "--frames", 1, "--seed", 6, "--supersample", 1, "--no-distortion"]).exit_code == 0
+    assert "landmark_share" not in json.loads((plain / "set.json").read_text())["generator"]
+    res = run_cli(["synth", "field", tmp_path / "bad", "--frames", 1, "--landmark-share", 1.5])
+    assert res.exit_code != 0 and not (tmp_path / "bad").exists()
