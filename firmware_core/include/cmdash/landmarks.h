@@ -49,22 +49,24 @@ struct LandmarkParams {
   double beacon_base_mm = 200.0;     // top of the white base
   double beacon_radius_mm = 50.0;
   double goal_height_mm = 300.0;
+  double goal_depth_mm = 300.0;      // mouth to back wall
+  double goal_wall_mm = 20.0;        // a side wall's thickness (its front face is the post)
   double post_spacing_mm = 820.0;    // between a goal's two post points
   // Beacons.
   int min_band_area = 3;             // px: smaller regions are no band
   int max_band_regions = 12;         // the largest regions of each colour considered
-  double band_gap_px = 2.0;          // the bands' facing ends may be this far apart (mixed pixels)
+  double band_gap_px = 2.0;          // the bands' facing ends may be this far apart (mixed pixels, of any class)
   double band_width_ratio = 2.5;     // the wider band over the narrower one, at most
   double band_size_ratio = 2.0;      // a band's width against the beacon's diameter at its range: within
                                      // [1 / ratio, ratio] (an occluded or cut band is only checked above)
-  int axis_gap_px = 1;               // unnamed pixels bridged along the axis (mixed borders)
+  int axis_gap_px = 1;               // pixels of another class bridged along the axis (mixed borders)
   // Goals.
   int min_goal_area = 8;             // px: the goal's largest region at least this big
   double goal_region_share = 0.02;   // other regions of its colour join it from this share of its area
   int contact_search_px = 2;         // below a column's lowest goal pixel, the carpet within this many
                                      // pixels (unnamed mixed pixels between)
-  int line_px = 5;                   // ... and a field line's white up to this many pixels (the goal line
-                                     // runs right in front of the posts)
+  double line_width_mm = 30.0;       // ... past a field line's white, at most this wide on the ground (the rules'
+                                     // 25 mm, painted up to 30; the goal line runs right in front of the posts)
   double post_rise_px = 1.0;         // the outline rising this far from a post ends the search for it
   double post_rise_rel = 0.0;        // ... or this share of the post's image height (or the goal's), when larger
   double post_height_ratio = 1.5;    // a post's image height against the goal's height at its range
@@ -109,6 +111,10 @@ const char* landmark_status_name(LandmarkStatus s);
 bool vertical_range(const Camera& camera, const double* u, const double* v, const double* z, int n,
                     double* range, double bearing[2], double* rms_mm);
 
+// The bearing (unit, robot frame) of the ray through pixel (u, v) and its slope (its z over its
+// horizontal length). False when the ray is vertical.
+bool ray_bearing(const Camera& camera, double u, double v, double bearing[2], double* slope);
+
 // The image direction (unit, pixels) in which a vertical line in the world rises at pixel (u, v).
 void image_up(const Camera& camera, double u, double v, double* du, double* dv);
 
@@ -139,9 +145,11 @@ class LandmarkDetector {
                       BeaconPercept* out);
   void find_goal(const Segmenter& seg, const Camera& camera, int cls, LandmarkColor color);
   bool find_post(const GoalPercept& g, bool left, const Camera& camera, PostPercept* out) const;
-  bool carpet_below(int u, int v) const;
+  bool carpet_below(int u, int v, const Camera& camera) const;
+  bool ground_colour_below(int u, int v) const;
   int cls_at(double u, double v) const;  // class at the nearest pixel, -1 outside the image
   bool used(int region) const;
+  int axis_runs(int n);
 
   LandmarkParams params_;
   LandmarkClasses classes_;
