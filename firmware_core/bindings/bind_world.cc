@@ -71,6 +71,7 @@ nb::dict hypothesis(const cmdash::BallHypothesis& h) {
     d["role"] = cmdash::role_name(h.role);
     d["age"] = h.age;
     d["contradicted"] = h.contradicted;
+    d["disagreed"] = h.disagreed;
   }
   return d;
 }

@@ -13,6 +13,7 @@ const char* select_branch_name(SelectBranch b) {
     case SelectBranch::OwnRecent: return "own_recent";
     case SelectBranch::Teammate: return "teammate";
     case SelectBranch::OwnStale: return "own_stale";
+    case SelectBranch::TeammateDoubted: return "teammate_doubted";
   }
   return "unknown";
 }
@@ -21,13 +22,13 @@ namespace {
 
 // The most certain own filter of `source` (any source when `any`), optionally only those updated
 // since `since`; -1 when none.
-int most_certain(const BallTracker& tr, BallSource source, bool any, double since) {
+int most_certain(const BallTracker& tr, BallSource source, bool any, double since, int min_updates = 0) {
   int best = -1;
   double best_s = 0;
   for (int i = 0; i < tr.n; ++i) {
     const BallHypothesis& h = tr.hyp[i];
     if (!any && h.source != source) continue;
-    if (h.t_updated < since) continue;
+    if (h.t_updated < since || h.updates < min_updates) continue;
     const double s = ball_sigma_geo(h.g);
     if (best < 0 || s < best_s) {
       best = i;
@@ -54,12 +55,32 @@ int confirming_teammate(const BallTracker& tr, int i, const SelectParams& p) {
   double best_s = ball_sigma_geo(tr.hyp[i].g);
   for (int k = 0; k < tr.n_mates; ++k) {
     const BallHypothesis& h = tr.mates[k];
-    if (h.age > p.teammate_max_age || h.contradicted > p.contradicted_max) continue;
+    if (!teammate_usable(h, p.teammate_max_age, p.contradicted_max)) continue;
     double C[2][2] = {{h.g.P[0][0], h.g.P[0][1]}, {h.g.P[1][0], h.g.P[1][1]}};
     if (ball_mahalanobis2(tr.hyp[i].g, h.g.x, C) > tr.params.gate * tr.params.gate) continue;
     const double s = ball_sigma_geo(h.g);
     if (s < best_s) {
       best = k;
+      best_s = s;
+    }
+  }
+  return best;
+}
+
+// The best ranked teammate report by the robot's role, ties by the smaller uncertainty: usable ones,
+// or (doubted) any at most teammate_max_age old. -1 when none.
+int best_teammate(const BallTracker& tr, Role own_role, const SelectParams& p, bool doubted) {
+  int best = -1, best_rank = 0;
+  double best_s = 0;
+  const int own = static_cast<int>(own_role);
+  for (int k = 0; k < tr.n_mates; ++k) {
+    const BallHypothesis& h = tr.mates[k];
+    if (doubted ? h.age > p.teammate_max_age : !teammate_usable(h, p.teammate_max_age, p.contradicted_max)) continue;
+    const int r = p.rank[own][static_cast<int>(h.role)];
+    const double s = ball_sigma_geo(h.g);
+    if (best < 0 || r < best_rank || (r == best_rank && s < best_s)) {
+      best = k;
+      best_rank = r;
       best_s = s;
     }
   }
@@ -73,7 +94,9 @@ Selection select_ball(const BallTracker& tr, Role own_role, const SelectParams& 
   int i = most_certain(tr, BallSource::Possession, false, none);
   if (i >= 0 && tr.hyp[i].noise == NoiseState::Possession) return pick(SelectBranch::Possession, i);
   if (tr.t - tr.last_seen <= p.seen_recent) {
-    i = most_certain(tr, BallSource::Vision, false, tr.t - p.seen_recent);
+    // A ball seen: a filter vision has updated tracked_updates times (one reading, perhaps a false
+    // ball, is not yet a ball seen; it competes in the later branches).
+    i = most_certain(tr, BallSource::Vision, false, tr.t - p.seen_recent, tr.params.tracked_updates);
     if (i >= 0) return pick(SelectBranch::SeenRecently, i);
   }
   i = most_certain(tr, BallSource::Kick, false, none);
@@ -89,23 +112,11 @@ Selection select_ball(const BallTracker& tr, Role own_role, const SelectParams& 
       return k >= 0 ? pick(SelectBranch::Teammate, k, true) : pick(SelectBranch::OwnRecent, i);
     }
   }
-  int best = -1, best_rank = 0;
-  double best_s = 0;
-  const int own = static_cast<int>(own_role);
-  for (int k = 0; k < tr.n_mates; ++k) {
-    const BallHypothesis& h = tr.mates[k];
-    if (h.age > p.teammate_max_age || h.contradicted > p.contradicted_max) continue;
-    const int r = p.rank[own][static_cast<int>(h.role)];
-    const double s = ball_sigma_geo(h.g);
-    if (best < 0 || r < best_rank || (r == best_rank && s < best_s)) {
-      best = k;
-      best_rank = r;
-      best_s = s;
-    }
-  }
+  int best = best_teammate(tr, own_role, p, false);
   if (best >= 0) return pick(SelectBranch::Teammate, best, true);
   i = most_certain(tr, BallSource::Vision, true, none);
-  return pick(SelectBranch::OwnStale, i);
+  if (i >= 0) return pick(SelectBranch::OwnStale, i);
+  return pick(SelectBranch::TeammateDoubted, best_teammate(tr, own_role, p, true), true);
 }
 
 const BallHypothesis* selected(const BallTracker& tr, const Selection& s) {

@@ -40,6 +40,10 @@ void robot_to_field(const double pose[3], double rx, double ry, double* fx, doub
   *fy = pose[1] + s * rx + c * ry;
 }
 
+bool teammate_usable(const BallHypothesis& m, double max_age, double contradicted_max) {
+  return m.age <= max_age && m.contradicted <= contradicted_max && m.disagreed <= contradicted_max;
+}
+
 void BallTracker::reset() {
   n = 0;
   n_mates = 0;
@@ -235,6 +239,7 @@ void BallTracker::add_teammate(int player, Role role, bool has_ball, const doubl
     // report a little); a report that moved farther than a ball's width times a few is a new claim.
     const double moved = std::hypot(z[0] - o->g.x[0], z[1] - o->g.x[1]);
     h.contradicted = moved > params.contradict_reset_mm ? 0.0 : o->contradicted;
+    h.disagreed = o->disagreed;
   } else {
     h.id = next_id++;
     h.g = ball_at(z[0], z[1], Ca, params.new_vel_sigma);
@@ -245,6 +250,32 @@ void BallTracker::add_teammate(int player, Role role, bool has_ball, const doubl
   ++n_mates;
 }
 
+double mate_gate2(const BallHypothesis& own, const BallHypothesis& mate) {
+  // The teammate saw the ball mate.age s ago: bring the own filter back to then (x - v age, covariance
+  // J P J^T with J = [I | -age I]) and gate the report (the slot's mean and covariance) against it.
+  const double a = mate.age;
+  double S[2][2];
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 2; ++c)
+      S[r][c] = own.g.P[r][c] - a * (own.g.P[r][c + 2] + own.g.P[r + 2][c]) + a * a * own.g.P[r + 2][c + 2] +
+                mate.g.P[r][c];
+  const double d[2] = {mate.g.x[0] - (own.g.x[0] - a * own.g.x[2]), mate.g.x[1] - (own.g.x[1] - a * own.g.x[3])};
+  const double det = S[0][0] * S[1][1] - S[0][1] * S[1][0];
+  if (!(det > 0)) return 1e300;
+  return (S[1][1] * d[0] * d[0] - (S[0][1] + S[1][0]) * d[0] * d[1] + S[0][0] * d[1] * d[1]) / det;
+}
+
+int BallTracker::check_against_own(const BallHypothesis* mate) const {
+  int result = 0;
+  for (int i = 0; i < n; ++i) {
+    const BallHypothesis& o = hyp[i];
+    if (o.source != BallSource::Vision || o.t_updated < t || o.updates < params.tracked_updates) continue;
+    if (mate_gate2(o, *mate) <= params.gate * params.gate) return 1;
+    result = -1;
+  }
+  return result;
+}
+
 void BallTracker::end_teammates(const BallReading* readings, int n_readings, const BallView& view, double dt) {
   for (int i = 0; i < n_mates; ++i) {
     BallHypothesis& h = mates[i];
@@ -252,6 +283,9 @@ void BallTracker::end_teammates(const BallReading* readings, int n_readings, con
     for (int k = 0; k < n_readings && !agrees; ++k)
       agrees = readings[k].source == BallSource::Vision &&
                ball_mahalanobis2(h.g, readings[k].z, readings[k].R) <= params.gate * params.gate;
+    const int own = check_against_own(&h);
+    if (own > 0 || agrees) h.disagreed = 0;
+    if (own < 0 && dt > 0) h.disagreed += dt;
     if (agrees) {
       h.noise = NoiseState::Visible;
       h.contradicted = 0;
@@ -263,6 +297,28 @@ void BallTracker::end_teammates(const BallReading* readings, int n_readings, con
     if (h.noise == NoiseState::InViewUnseen && dt > 0) h.contradicted += dt;
     if (h.noise == NoiseState::Occluded && dt > 0) h.contradicted = std::fmax(0.0, h.contradicted - dt);
   }
+}
+
+}  // namespace cmdash
+
+namespace cmdash {
+
+int BallTracker::overrule(double teammate_max_age, double contradicted_max) {
+  int deleted = 0;
+  for (int i = n - 1; i >= 0; --i) {
+    const BallHypothesis& h = hyp[i];
+    if (h.source == BallSource::Possession) continue;
+    for (int k = 0; k < n_mates; ++k) {
+      const BallHypothesis& m = mates[k];
+      if (!teammate_usable(m, teammate_max_age, contradicted_max) || m.t_updated <= h.t_updated) continue;
+      if (mate_gate2(h, m) > params.gate * params.gate) {
+        remove(i);
+        ++deleted;
+        break;
+      }
+    }
+  }
+  return deleted;
 }
 
 }  // namespace cmdash

@@ -37,6 +37,20 @@ void WorldModel::reset() {
   selection = Selection{};
   n_readings = 0;
   started = false;
+  n_seen_ = 0;
+}
+
+bool WorldModel::new_sighting(int player, double t_seen) {
+  for (int i = 0; i < n_seen_; ++i)
+    if (seen_player_[i] == player) {
+      if (!(t_seen > seen_t_[i] + 1e-9)) return false;
+      seen_t_[i] = t_seen;
+      return true;
+    }
+  if (n_seen_ == kMaxTeammates) return false;
+  seen_player_[n_seen_] = player;
+  seen_t_[n_seen_++] = t_seen;
+  return true;
 }
 
 void WorldModel::configure() {
@@ -86,6 +100,7 @@ bool WorldModel::step(const WorldInput& in) {
     tracker.add_teammate(m.player, m.role, m.has_ball, m.ball, m.cov, m.age);
   }
   tracker.end_teammates(readings, n_readings, view, dt);
+  tracker.overrule(params.select.teammate_max_age, params.select.contradicted_max);
   // Table 4.
   selection = select_ball(tracker, params.role, params.select);
   // The baseline: the same readings, the game manager's placement and the teammates' reports merged.
@@ -99,13 +114,18 @@ bool WorldModel::step(const WorldInput& in) {
     r.R[0][0] = r.R[1][1] = params.tracker.replace_sigma * params.tracker.replace_sigma;
     all[na++] = r;
   }
-  for (int k = 0; k < tracker.n_mates && na < kMaxReadings + 1; ++k) {
+  // Each teammate's report once, when it is a new sighting (a message repeating the last one is not a
+  // new reading), with the covariance grown by its age as the tracker's slot has it.
+  for (int k = 0; k < nm && na < kMaxReadings + 1; ++k) {
+    const TeammateMessage& m = in.mates[k];
+    if (!m.has_ball || !(m.age >= 0) || !new_sighting(m.player, in.t - m.age)) continue;
     BallReading r;
     r.source = BallSource::Teammate;
-    r.z[0] = tracker.mates[k].g.x[0];
-    r.z[1] = tracker.mates[k].g.x[1];
+    r.z[0] = m.ball[0];
+    r.z[1] = m.ball[1];
+    const double grow = params.tracker.q_pos[2] * m.age;
     for (int a = 0; a < 2; ++a)
-      for (int b = 0; b < 2; ++b) r.R[a][b] = tracker.mates[k].g.P[a][b];
+      for (int b = 0; b < 2; ++b) r.R[a][b] = m.cov[a][b] + (a == b ? grow : 0.0);
     all[na++] = r;
   }
   baseline.step(in.t, all, na);

@@ -43,7 +43,7 @@ TEST(Table4, NothingToActOn) {
 TEST(Table4, PossessionComesFirst) {
   BallTracker tr;
   tr.t = 10;
-  tr.update(reading(500, 0, 30.0));  // seen just now
+  for (int i = 0; i < 3; ++i) tr.update(reading(500, 0, 30.0));  // a ball tracked just now
   tr.update(reading(110, 0, 30.0, BallSource::Possession));
   EXPECT_EQ(branch(tr), SelectBranch::Possession);
   // A possession filter the robot no longer believes in (noise state not 2) is not chosen this way.
@@ -54,12 +54,12 @@ TEST(Table4, PossessionComesFirst) {
 TEST(Table4, SeenRecentlyPicksTheMostCertainRecentVisionFilter) {
   BallTracker tr;
   tr.t = 10;
-  tr.update(reading(500, 0, 30.0));
-  tr.update(reading(500, 0, 30.0));   // tracked: more certain
-  tr.update(reading(2500, 0, 200.0)); // a false ball seen once, this frame
+  tr.update(reading(2500, 0, 20.0));  // a false ball seen once: not yet a ball seen ...
+  EXPECT_EQ(branch(tr), SelectBranch::OwnRecent);
+  for (int i = 0; i < 3; ++i) tr.update(reading(500, 0, 30.0));  // ... a tracked one is
   const auto s = cmdash::select_ball(tr, Role::Attacker, SelectParams{});
   EXPECT_EQ(s.branch, SelectBranch::SeenRecently);
-  EXPECT_EQ(s.index, 0);
+  EXPECT_EQ(s.index, 1);
   // Seen more than seen_recent ago: not this branch.
   tr.t = 10 + SelectParams{}.seen_recent + 0.01;
   EXPECT_EQ(branch(tr), SelectBranch::OwnRecent);
@@ -86,6 +86,9 @@ TEST(Table4, AVisionSightingBeatsAKickHypothesis) {
   tr.t = 10;
   const double pose[3] = {0, 0, 0}, d[2] = {1800, 0}, C[2][2] = {{90000, 0}, {0, 40000}};
   tr.kick(pose, d, C);
+  tr.update(reading(-2000, 0, 40.0));
+  EXPECT_EQ(branch(tr), SelectBranch::Kick);  // one reading (perhaps a false ball) does not
+  tr.update(reading(-2000, 0, 40.0));
   tr.update(reading(-2000, 0, 40.0));
   EXPECT_EQ(branch(tr), SelectBranch::SeenRecently);
 }
@@ -141,8 +144,39 @@ TEST(Table4, StaleOrContradictedTeammatesAreSkipped) {
   const auto s = cmdash::select_ball(tr, Role::Goalie, p);
   EXPECT_EQ(s.branch, SelectBranch::Teammate);
   EXPECT_EQ(tr.mates[s.index].player, 4);
+  // Only the too old and the contradicted left: nothing else, so the doubted (contradicted) report.
   tr.n_mates = 2;
+  const auto d = cmdash::select_ball(tr, Role::Goalie, p);
+  EXPECT_EQ(d.branch, SelectBranch::TeammateDoubted);
+  EXPECT_EQ(tr.mates[d.index].player, 3);
+  tr.mates[1].age = p.teammate_max_age + 0.1;  // too old even to doubt
   EXPECT_EQ(branch(tr, Role::Goalie), SelectBranch::None);
+}
+
+TEST(Table4, ATeammateTheCameraCaughtReportingTheBallElsewhereIsSkipped) {
+  const SelectParams p;
+  BallTracker tr;
+  tr.t = 10;
+  mate(tr, 2, Role::Defender, -1000, 200.0);
+  mate(tr, 3, Role::Supporter, 0, 20.0);
+  EXPECT_EQ(tr.mates[cmdash::select_ball(tr, Role::Attacker, p).index].player, 3);
+  tr.mates[1].disagreed = p.contradicted_max + 0.01;
+  const auto s = cmdash::select_ball(tr, Role::Attacker, p);
+  EXPECT_EQ(s.branch, SelectBranch::Teammate);
+  EXPECT_EQ(tr.mates[s.index].player, 2);
+}
+
+TEST(Table4, AnOwnFilterLeftBeatsADoubtedTeammate) {
+  const SelectParams p;
+  BallTracker tr;
+  tr.t = 10;
+  tr.update(reading(500, 0, 30.0));
+  mate(tr, 3, Role::Supporter, 0, 20.0);
+  tr.mates[0].contradicted = 1.0;
+  tr.t = 10 + p.own_trust + 0.01;
+  EXPECT_EQ(branch(tr), SelectBranch::OwnStale);
+  tr.n = 0;
+  EXPECT_EQ(branch(tr), SelectBranch::TeammateDoubted);
 }
 
 TEST(Table4, OwnRecentHandsOverToATeammateSeeingTheSameBallMoreCertainly) {

@@ -381,3 +381,110 @@ TEST(Sources, AContradictionHealsWhileARobotHidesTheReportedPlace) {
   EXPECT_EQ(tr.mates[0].noise, NoiseState::Occluded);
   EXPECT_NEAR(tr.mates[0].contradicted, 0.3, 1e-9);
 }
+
+namespace {
+
+// An own vision filter the camera tracks at (x, y): `updates` readings in the same frame time t.
+void track_ball(BallTracker* tr, double x, double y, int updates) {
+  for (int i = 0; i < updates; ++i) tr->update(reading(x, y, 30.0));
+}
+
+}  // namespace
+
+TEST(Sources, ATeammateReportingTheBallElsewhereThanTheCameraTracksItDisagreesUntilItAgrees) {
+  Scene sc;
+  BallTracker tr;
+  const double C[2][2] = {{2500, 0}, {0, 2500}}, wrong[2] = {-1500, 900}, right[2] = {1500, 10};
+  const BallReading r = reading(1500, 0, 30.0);
+  // The camera tracks the ball at (1500, 0) (3 updates: a tracked ball); the teammate says (-1500, 900).
+  track_ball(&tr, 1500, 0, 3);
+  for (int i = 0; i < 4; ++i) {
+    tr.t += 0.1;
+    tr.begin_teammates(0.1);
+    tr.add_teammate(2, cmdash::Role::Supporter, true, wrong, C, 0.1);
+    tr.update(r);  // still tracked this frame
+    tr.end_teammates(&r, 1, sc.view(), 0.1);
+  }
+  EXPECT_NEAR(tr.mates[0].disagreed, 0.4, 1e-9);
+  EXPECT_FALSE(cmdash::teammate_usable(tr.mates[0], 3.0, 0.3));
+  // Its report moving elsewhere keeps the disagreement (it is about the teammate, not a place) ...
+  const double moved[2] = {-500, -900};
+  tr.t += 0.1;
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Supporter, true, moved, C, 0.1);
+  tr.end_teammates(nullptr, 0, sc.view(), 0.1);  // the camera tracks nothing this frame: no change
+  EXPECT_NEAR(tr.mates[0].disagreed, 0.4, 1e-9);
+  // ... and its report where the camera tracks the ball clears it.
+  tr.t += 0.1;
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Supporter, true, right, C, 0.1);
+  tr.update(r);
+  tr.end_teammates(&r, 1, sc.view(), 0.1);
+  EXPECT_EQ(tr.mates[0].disagreed, 0.0);
+  EXPECT_TRUE(cmdash::teammate_usable(tr.mates[0], 3.0, 0.3));
+}
+
+TEST(Sources, OneFalseBallReadingDoesNotMakeATeammateDisagree) {
+  Scene sc;
+  BallTracker tr;
+  const double C[2][2] = {{2500, 0}, {0, 2500}}, z[2] = {-1500, 900};
+  const BallReading r = reading(1500, 0, 30.0);
+  tr.update(r);  // a single reading: not a tracked ball
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Supporter, true, z, C, 0.1);
+  tr.end_teammates(&r, 1, sc.view(), 0.1);
+  EXPECT_EQ(tr.mates[0].disagreed, 0.0);
+}
+
+TEST(Sources, ALaterTeammateSightingElsewhereExpiresAFailedKick) {
+  Scene sc;
+  BallTracker tr;
+  const double pose[3] = {0, 0, 0}, disp[2] = {1800, 0}, Cd[2][2] = {{90000, 0}, {0, 40000}};
+  tr.kick(pose, disp, Cd);
+  ASSERT_EQ(tr.n, 2);
+  const double C[2][2] = {{2500, 0}, {0, 2500}}, far[2] = {-1500, 1300}, chin[2] = {120, 0};
+  // A sighting older than the kick says nothing about where the kick went.
+  tr.t = 0.5;
+  tr.begin_teammates(0.5);
+  tr.add_teammate(1, cmdash::Role::Defender, true, far, C, 0.6);
+  tr.end_teammates(nullptr, 0, sc.view(), 0.5);
+  EXPECT_EQ(tr.overrule(3.0, 0.3), 0);
+  EXPECT_EQ(tr.n, 2);
+  // A second on (the camera elsewhere: out of view), the kick has rolled on; a sighting at the chin
+  // agrees with kick_failed: the kick goes.
+  BallView away;
+  tr.propagate(1.5, nullptr, 0, false, away);
+  ASSERT_EQ(tr.n, 2);
+  tr.begin_teammates(1.0);
+  tr.add_teammate(1, cmdash::Role::Defender, true, chin, C, 0.1);
+  tr.end_teammates(nullptr, 0, away, 1.0);
+  EXPECT_EQ(tr.overrule(3.0, 0.3), 1);
+  ASSERT_EQ(tr.n, 1);
+  EXPECT_EQ(tr.hyp[0].source, BallSource::KickFailed);
+  // A later sighting far from the chin: the failed kick expires too.
+  tr.propagate(2.0, nullptr, 0, false, away);
+  tr.begin_teammates(0.5);
+  tr.add_teammate(1, cmdash::Role::Defender, true, far, C, 0.1);
+  tr.end_teammates(nullptr, 0, away, 0.5);
+  EXPECT_EQ(tr.overrule(3.0, 0.3), 1);
+  EXPECT_EQ(tr.n, 0);
+}
+
+TEST(Sources, AnUnusableTeammateOverrulesNothingAndPossessionIsNeverOverruled) {
+  Scene sc;
+  BallTracker tr;
+  tr.update(reading(110, 0, 30.0, BallSource::Possession));
+  track_ball(&tr, 1000, 0, 1);
+  tr.hyp[1].t_updated = -1.0;
+  const double C[2][2] = {{2500, 0}, {0, 2500}}, far[2] = {-1500, 1300};
+  tr.t = 0.5;
+  tr.begin_teammates(0.5);
+  tr.add_teammate(1, cmdash::Role::Defender, true, far, C, 0.1);
+  tr.end_teammates(nullptr, 0, sc.view(), 0.5);
+  tr.mates[0].disagreed = 1.0;  // the camera caught it reporting the ball elsewhere
+  EXPECT_EQ(tr.overrule(3.0, 0.3), 0);
+  tr.mates[0].disagreed = 0.0;
+  EXPECT_EQ(tr.overrule(3.0, 0.3), 1);  // usable: the stale vision filter goes, the possession one stays
+  ASSERT_EQ(tr.n, 1);
+  EXPECT_EQ(tr.hyp[0].source, BallSource::Possession);
+}

@@ -94,10 +94,16 @@ TEST(WorldModel, OneStepTracksTheBallAndStoresOpponents) {
   ASSERT_TRUE(w.step(in));
   ASSERT_EQ(w.tracker.n, 1);
   EXPECT_NEAR(w.tracker.hyp[0].g.x[0], 1800, 1e-9);
-  EXPECT_EQ(w.selection.branch, cmdash::SelectBranch::SeenRecently);
+  EXPECT_EQ(w.selection.branch, cmdash::SelectBranch::OwnRecent);  // one reading: not yet a ball seen
   ASSERT_EQ(w.opponents.n, 1);
   EXPECT_NEAR(w.opponents.obs[0].x, 2200, 1e-9);
   EXPECT_TRUE(w.baseline.active);
+  for (int k = 1; k <= 2; ++k) {  // two frames more: a tracked ball
+    in.t = k / 30.0;
+    ASSERT_TRUE(w.step(in));
+  }
+  ASSERT_EQ(w.tracker.n, 1);
+  EXPECT_EQ(w.selection.branch, cmdash::SelectBranch::SeenRecently);
   in.t = -1;
   EXPECT_FALSE(w.step(in));
 }

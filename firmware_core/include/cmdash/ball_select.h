@@ -14,6 +14,9 @@
 //                    the best ranked by the robot's role (a goalie prefers its defender), ties by
 //                    the smaller uncertainty.
 //   8 OwnStale       any own filter left, the most certain.
+//   9 TeammateDoubted nothing else: a report at most `teammate_max_age` old that the robot's camera
+//                    contradicted, best ranked (a doubted report still says roughly where the ball is;
+//                    nothing says nothing).
 //   0 None           nothing to act on.
 #pragma once
 
@@ -22,7 +25,8 @@
 namespace cmdash {
 
 enum class SelectBranch : int {
-  None = 0, Possession, SeenRecently, Kick, KickFailed, GameManager, OwnRecent, Teammate, OwnStale
+  None = 0, Possession, SeenRecently, Kick, KickFailed, GameManager, OwnRecent, Teammate, OwnStale,
+  TeammateDoubted
 };
 const char* select_branch_name(SelectBranch b);
 

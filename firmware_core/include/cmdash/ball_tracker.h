@@ -48,6 +48,7 @@ struct BallTrackerParams {
   double replace_sigma = 150.0;      // mm, where the game manager puts the ball back
   double contradict_reset_gate = 3.0;  // a teammate report this far (Mahalanobis) from its slot restarts the slot
   double contradict_reset_mm = 500.0;  // ... and one this far (mm) from it clears the slot's contradiction
+  int tracked_updates = 3;  // an own vision filter updated this often is a tracked ball (not one false ball)
 };
 
 struct BallHypothesis {
@@ -64,6 +65,10 @@ struct BallHypothesis {
   Role role = Role::Unknown;
   double age = 0;
   double contradicted = 0;
+  // How long (s) the robot's own camera has tracked the ball elsewhere than this teammate reports it
+  // (one ball: the teammate's localization is off). It is about the teammate, not a place: a report
+  // that moves keeps it; only the robot's own camera seeing the ball where the teammate says clears it.
+  double disagreed = 0;
 };
 
 // A position reading (field frame) with its covariance; the source is Vision or Possession.
@@ -116,15 +121,33 @@ class BallTracker {
   void begin_teammates(double dt);
   void add_teammate(int player, Role role, bool has_ball, const double z[2], const double C[2][2], double age);
   void end_teammates(const BallReading* readings, int n_readings, const BallView& view, double dt);
+  // One ball, the newest evidence: an own hypothesis (any source but possession, which the robot
+  // feels under its chin) last confirmed before a usable teammate's sighting, that does not gate with
+  // that sighting (M > gate, the hypothesis brought back to when the teammate saw the ball), describes
+  // where the ball was: it is deleted. This is how a failed kick's hypothesis (and a kick's) expires
+  // when a teammate has seen the ball elsewhere since. Returns the number deleted.
+  int overrule(double teammate_max_age, double contradicted_max);
 
  private:
   BallHypothesis prev_mates_[kMaxTeammates];
   int n_prev_mates_ = 0;
   double mate_dt_ = 0;
   int add(BallSource s, const BallGaussian& g);
+  // +1 when an own filter the camera tracks this frame agrees with the teammate's report (M <= gate),
+  // -1 when such filters exist and none agrees, 0 when the camera tracks no ball this frame.
+  int check_against_own(const BallHypothesis* mate) const;
   void remove(int i);
   NoiseState classify(const BallGaussian& g, const BallView& view) const;
 };
+
+// A teammate slot is usable when its report is at most max_age s old and the robot's own camera has
+// contradicted it neither by seeing its place empty nor by tracking the ball elsewhere for longer than
+// contradicted_max s.
+bool teammate_usable(const BallHypothesis& mate, double max_age, double contradicted_max);
+
+// Squared Mahalanobis distance of a teammate slot's report from an own hypothesis brought back to
+// when the teammate saw the ball (mate.age s ago): x - v age, covariance J P J^T + the report's.
+double mate_gate2(const BallHypothesis& own, const BallHypothesis& mate);
 
 // The ball's field position (x, y) in the robot frame of `pose` (field frame [x, y, theta]).
 void field_to_robot(const double pose[3], double fx, double fy, double* rx, double* ry);

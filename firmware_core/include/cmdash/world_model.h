@@ -87,6 +87,14 @@ class WorldModel {
   void configure();
   // One frame. Returns false (nothing changed) when t goes backwards.
   bool step(const WorldInput& in);
+
+ private:
+  // The baseline is fed each teammate sighting once: the time (s) of the last one per player.
+  int seen_player_[kMaxTeammates] = {};
+  double seen_t_[kMaxTeammates] = {};
+  int n_seen_ = 0;
+  // Whether the message's sighting (seen at t_seen) is new for the baseline; records it.
+  bool new_sighting(int player, double t_seen);
 };
 
 // The vision reading of a ball at robot-frame (rx, ry): field position and covariance (mm^2).
