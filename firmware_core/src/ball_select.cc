@@ -22,18 +22,33 @@ namespace {
 
 // The most certain own filter of `source` (any source when `any`), optionally only those updated
 // since `since`; -1 when none.
-int most_certain(const BallTracker& tr, BallSource source, bool any, double since, int min_updates = 0) {
+int most_certain(const BallTracker& tr, BallSource source, bool any, double since) {
   int best = -1;
   double best_s = 0;
   for (int i = 0; i < tr.n; ++i) {
     const BallHypothesis& h = tr.hyp[i];
     if (!any && h.source != source) continue;
-    if (h.t_updated < since || h.updates < min_updates) continue;
+    if (h.t_updated < since) continue;
     const double s = ball_sigma_geo(h.g);
     if (best < 0 || s < best_s) {
       best = i;
       best_s = s;
     }
+  }
+  return best;
+}
+
+// The tracked vision filter (at least min_updates readings) the camera saw last, since `since`; ties
+// by the smaller uncertainty. One ball: the one seen last is where it is (a kicked ball's readings
+// that left the old filter's gate started a new one, and the old one only remembers). -1 when none.
+int most_recent(const BallTracker& tr, double since, int min_updates) {
+  int best = -1;
+  for (int i = 0; i < tr.n; ++i) {
+    const BallHypothesis& h = tr.hyp[i];
+    if (h.source != BallSource::Vision || h.t_updated < since || h.updates < min_updates) continue;
+    if (best < 0 || h.t_updated > tr.hyp[best].t_updated ||
+        (h.t_updated == tr.hyp[best].t_updated && ball_sigma_geo(h.g) < ball_sigma_geo(tr.hyp[best].g)))
+      best = i;
   }
   return best;
 }
@@ -96,7 +111,7 @@ Selection select_ball(const BallTracker& tr, Role own_role, const SelectParams& 
   if (tr.t - tr.last_seen <= p.seen_recent) {
     // A ball seen: a filter vision has updated tracked_updates times (one reading, perhaps a false
     // ball, is not yet a ball seen; it competes in the later branches).
-    i = most_certain(tr, BallSource::Vision, false, tr.t - p.seen_recent, tr.params.tracked_updates);
+    i = most_recent(tr, tr.t - p.seen_recent, tr.params.tracked_updates);
     if (i >= 0) return pick(SelectBranch::SeenRecently, i);
   }
   i = most_certain(tr, BallSource::Kick, false, none);

@@ -194,3 +194,15 @@ TEST(Table4, OwnRecentHandsOverToATeammateSeeingTheSameBallMoreCertainly) {
   tr.mates[1].contradicted = 1.0;            // ... unless our camera contradicts it
   EXPECT_EQ(branch(tr), SelectBranch::OwnRecent);
 }
+
+TEST(Table4, SeenRecentlyPicksTheTrackedBallSeenLast) {
+  BallTracker tr;
+  tr.t = 10;
+  for (int i = 0; i < 6; ++i) tr.update(reading(500, 0, 30.0));   // tracked, very certain
+  tr.t = 10.3;                                                     // kicked: its readings left the gate
+  for (int i = 0; i < 3; ++i) tr.update(reading(1500, 0, 80.0));
+  ASSERT_EQ(tr.n, 2);
+  const auto s = cmdash::select_ball(tr, Role::Attacker, SelectParams{});
+  EXPECT_EQ(s.branch, SelectBranch::SeenRecently);
+  EXPECT_EQ(s.index, 1);  // the one seen last, though less certain
+}
