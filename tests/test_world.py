@@ -244,3 +244,48 @@ def test_bad_trials_are_one_line_errors(tmp_path):
     p.write_text(json.dumps({"format": "cmdash-kick-trials/1", "trials": [{"kick": "forward", "pose": [0, 0]}]}))
     res = run_cli(["fit", "kicks", p, "-o", tmp_path / "T"])
     assert res.exit_code == 1 and "trial 0" in res.stderr
+
+
+# ---- teammates against the robot's own camera; the baseline's readings ----
+
+def _wm_step(wm, t, ball, mates, pose=(0.0, 0.0, 0.0), tilt=0.3):
+    cam = load_camera()
+    intr = np.array([cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy], float)
+    T = np.ascontiguousarray(camera_pose(240.0, tilt, 0.0, x=60.0))
+    rows = np.array([[p, r, 1, x, y, 2500.0, 0.0, 2500.0, age] for p, r, x, y, age in mates], float).reshape(-1, 9)
+    wm.step(t, np.array(pose, float), None, intr, T, None if ball is None else np.array(ball, float),
+            np.zeros((0, 8)), False, -1, None, rows, np.zeros((0, 4)))
+
+
+def test_a_teammate_the_camera_tracks_the_ball_away_from_is_not_chosen():
+    from cmdash_tools.io.scenario import ROLES
+
+    defender, supporter = ROLES.index("defender"), ROLES.index("supporter")
+    wm = _core.WorldModel(kicks=None, role="attacker", params={})
+    # The robot tracks the ball 800 mm ahead; the defender reports it there, the supporter (whom an
+    # attacker prefers) 900 mm to the side, confidently.
+    t = 0.0
+    for _ in range(20):
+        _wm_step(wm, t, (800.0, 0.0), [(1, defender, 800.0, 0.0, 0.1), (3, supporter, 800.0, 900.0, 0.1)])
+        t += 1 / 30
+    assert wm.selection()["branch"] == "seen_recently"
+    mates = {h["player"]: h for h in wm.hypotheses() if h["source"] == "teammate"}
+    assert mates[3]["disagreed"] > 0.3 and mates[1]["disagreed"] == 0.0
+    # The ball lost from view (the camera up, away from both reports) past own_trust: Table 4's teammate
+    # branch takes the defender, though its report moves (kicked) and the role ranks the supporter first.
+    for k in range(150):
+        _wm_step(wm, t, None, [(1, defender, 800.0 + 5 * k, 0.0, 0.1), (3, supporter, 800.0 + 5 * k, 900.0, 0.1)],
+                 tilt=-0.6)
+        t += 1 / 30
+    sel = wm.selection()
+    assert sel["branch"] == "teammate" and sel["hypothesis"]["player"] == 1
+
+
+def test_the_baseline_takes_each_teammate_sighting_once():
+    wm = _core.WorldModel(kicks=None, role="attacker", params={})
+    pxx = []
+    for t, age in ((0.0, 0.1), (0.1, 0.2), (0.2, 0.1)):   # a sighting, the same one repeated, a new one
+        _wm_step(wm, t, None, [(1, 1, 1500.0, 0.0, age)], tilt=-0.6)
+        pxx.append(wm.baseline()[1][0][0])
+    assert pxx[1] > pxx[0]   # the repeat is no new reading: the filter only propagates
+    assert pxx[2] < pxx[1]   # a new sighting updates it

@@ -2,15 +2,17 @@
 // (docs/worldmodel.md gives the branches and why they are in this order).
 //
 //   1 Possession     the robot holds the ball: the possession filter.
-//   2 SeenRecently   an own filter was updated by vision within `seen_recent` s: of those, the most
-//                    certain (a single false ball does not outweigh a tracked one).
+//   2 SeenRecently   an own filter was updated by vision within `seen_recent` s: of the tracked ones
+//                    (tracker.params.tracked_updates readings; one reading, perhaps a false ball, is
+//                    not yet a ball seen), the one seen last, ties by certainty.
 //   3 Kick           a kick hypothesis exists (Figure 6: kick first ...
 //   4 KickFailed     ... then kick failed ...
 //   5 GameManager    the ball was put back in play and not seen since.
 //   6 OwnRecent      the ball was seen within `own_trust` s: the most certain own filter, unless a
 //                    usable teammate sees the same ball (M <= gate) more certainly: then that teammate.
 //   7 Teammate       ... then the teammate: of the reports not older than `teammate_max_age` and
-//                    not contradicted by the robot's own camera for more than `contradicted_max` s,
+//                    neither contradicted (place seen empty) nor disagreed (ball tracked elsewhere)
+//                    by the robot's own camera for more than `contradicted_max` s (teammate_usable),
 //                    the best ranked by the robot's role (a goalie prefers its defender), ties by
 //                    the smaller uncertainty.
 //   8 OwnStale       any own filter left, the most certain.

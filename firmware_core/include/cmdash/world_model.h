@@ -1,13 +1,15 @@
 // One world-model step (CMDash'05 report, section 4; docs/worldmodel.md): a frame's percepts, the
 // robot's actions and its teammates' messages in, the ball hypotheses, the chosen one (Table 4) and
-// the opponent store out. Runs the single-filter baseline beside it on the same readings.
+// the opponent store out. Runs the single-filter baseline beside it on the same readings (each
+// teammate sighting once, as its raw report).
 //
 //   readings   vision ball (robot frame -> field frame with the pose; a covariance growing with
 //              distance, plus the pose's), the possession reading (the chin)
 //   Table 1    BallTracker::propagate with the noise states from the camera pose and the robots seen
 //   events     a kick (the kick table's row), the game manager's ball put back
 //   Table 2    BallTracker::update for each reading
-//   teammates  their slots (kept apart), contradiction by the own camera
+//   teammates  their slots (kept apart), contradiction and disagreement by the own camera
+//   overrule   own hypotheses a usable teammate has since seen the ball away from are deleted
 //   Table 4    select_ball
 //   opponents  seen opponents (own, teammates') into the store, expired at 4 s
 #pragma once
