@@ -13,6 +13,7 @@ const char* select_branch_name(SelectBranch b) {
     case SelectBranch::OwnRecent: return "own_recent";
     case SelectBranch::Teammate: return "teammate";
     case SelectBranch::OwnStale: return "own_stale";
+    case SelectBranch::TeammateDoubted: return "teammate_doubted";
   }
   return "unknown";
 }
@@ -37,6 +38,21 @@ int most_certain(const BallTracker& tr, BallSource source, bool any, double sinc
   return best;
 }
 
+// The tracked vision filter (at least min_updates readings) the camera saw last, since `since`; ties
+// by the smaller uncertainty. One ball: the one seen last is where it is (a kicked ball's readings
+// that left the old filter's gate started a new one, and the old one only remembers). -1 when none.
+int most_recent(const BallTracker& tr, double since, int min_updates) {
+  int best = -1;
+  for (int i = 0; i < tr.n; ++i) {
+    const BallHypothesis& h = tr.hyp[i];
+    if (h.source != BallSource::Vision || h.t_updated < since || h.updates < min_updates) continue;
+    if (best < 0 || h.t_updated > tr.hyp[best].t_updated ||
+        (h.t_updated == tr.hyp[best].t_updated && ball_sigma_geo(h.g) < ball_sigma_geo(tr.hyp[best].g)))
+      best = i;
+  }
+  return best;
+}
+
 Selection pick(SelectBranch b, int i, bool mate = false) {
   Selection s;
   if (i >= 0) {
@@ -54,12 +70,32 @@ int confirming_teammate(const BallTracker& tr, int i, const SelectParams& p) {
   double best_s = ball_sigma_geo(tr.hyp[i].g);
   for (int k = 0; k < tr.n_mates; ++k) {
     const BallHypothesis& h = tr.mates[k];
-    if (h.age > p.teammate_max_age || h.contradicted > p.contradicted_max) continue;
+    if (!teammate_usable(h, p.teammate_max_age, p.contradicted_max)) continue;
     double C[2][2] = {{h.g.P[0][0], h.g.P[0][1]}, {h.g.P[1][0], h.g.P[1][1]}};
     if (ball_mahalanobis2(tr.hyp[i].g, h.g.x, C) > tr.params.gate * tr.params.gate) continue;
     const double s = ball_sigma_geo(h.g);
     if (s < best_s) {
       best = k;
+      best_s = s;
+    }
+  }
+  return best;
+}
+
+// The best ranked teammate report by the robot's role, ties by the smaller uncertainty: usable ones,
+// or (doubted) any at most teammate_max_age old. -1 when none.
+int best_teammate(const BallTracker& tr, Role own_role, const SelectParams& p, bool doubted) {
+  int best = -1, best_rank = 0;
+  double best_s = 0;
+  const int own = static_cast<int>(own_role);
+  for (int k = 0; k < tr.n_mates; ++k) {
+    const BallHypothesis& h = tr.mates[k];
+    if (doubted ? h.age > p.teammate_max_age : !teammate_usable(h, p.teammate_max_age, p.contradicted_max)) continue;
+    const int r = p.rank[own][static_cast<int>(h.role)];
+    const double s = ball_sigma_geo(h.g);
+    if (best < 0 || r < best_rank || (r == best_rank && s < best_s)) {
+      best = k;
+      best_rank = r;
       best_s = s;
     }
   }
@@ -73,7 +109,9 @@ Selection select_ball(const BallTracker& tr, Role own_role, const SelectParams& 
   int i = most_certain(tr, BallSource::Possession, false, none);
   if (i >= 0 && tr.hyp[i].noise == NoiseState::Possession) return pick(SelectBranch::Possession, i);
   if (tr.t - tr.last_seen <= p.seen_recent) {
-    i = most_certain(tr, BallSource::Vision, false, tr.t - p.seen_recent);
+    // A ball seen: a filter vision has updated tracked_updates times (one reading, perhaps a false
+    // ball, is not yet a ball seen; it competes in the later branches).
+    i = most_recent(tr, tr.t - p.seen_recent, tr.params.tracked_updates);
     if (i >= 0) return pick(SelectBranch::SeenRecently, i);
   }
   i = most_certain(tr, BallSource::Kick, false, none);
@@ -89,23 +127,11 @@ Selection select_ball(const BallTracker& tr, Role own_role, const SelectParams& 
       return k >= 0 ? pick(SelectBranch::Teammate, k, true) : pick(SelectBranch::OwnRecent, i);
     }
   }
-  int best = -1, best_rank = 0;
-  double best_s = 0;
-  const int own = static_cast<int>(own_role);
-  for (int k = 0; k < tr.n_mates; ++k) {
-    const BallHypothesis& h = tr.mates[k];
-    if (h.age > p.teammate_max_age || h.contradicted > p.contradicted_max) continue;
-    const int r = p.rank[own][static_cast<int>(h.role)];
-    const double s = ball_sigma_geo(h.g);
-    if (best < 0 || r < best_rank || (r == best_rank && s < best_s)) {
-      best = k;
-      best_rank = r;
-      best_s = s;
-    }
-  }
+  int best = best_teammate(tr, own_role, p, false);
   if (best >= 0) return pick(SelectBranch::Teammate, best, true);
   i = most_certain(tr, BallSource::Vision, true, none);
-  return pick(SelectBranch::OwnStale, i);
+  if (i >= 0) return pick(SelectBranch::OwnStale, i);
+  return pick(SelectBranch::TeammateDoubted, best_teammate(tr, own_role, p, true), true);
 }
 
 const BallHypothesis* selected(const BallTracker& tr, const Selection& s) {
