@@ -147,6 +147,29 @@ def test_tables_of_one_camera_on_another_cameras_set_warn(synthetic, tmp_path):
     assert res.exit_code == 0 and "warning" not in res.stderr
 
 
+def test_synth_run_uses_the_shared_camera_and_its_tables_warn_on_another(synthetic, tmp_path):
+    """`synth run` renders camera CAMERA_SEED by default (the distortion of `synth field`'s default set);
+    tables fitted on camera 7 used on a run of camera 3 warn, in localize and log as in correct."""
+    from cmdash_tools.chroma.sidecar import synthetic_camera
+    from cmdash_tools.cli.common import CAMERA_SEED
+
+    short = ["--seconds", "1", "--rate", "5", "--supersample", "1", "--json"]
+    for name, extra in (("R", []), ("R3", ["--camera-seed", "3"])):
+        res = invoke(["synth", "run", tmp_path / name, *short, *extra])
+        assert res.exit_code == 0, res.stderr
+    meta = json.loads((tmp_path / "R" / "set.json").read_text())
+    assert synthetic_camera(meta) == CAMERA_SEED
+    assert (json.loads((tmp_path / "R.distortion.json").read_text())["coefficients"]
+            == json.loads((synthetic / "F.distortion.json").read_text())["coefficients"])
+    for args in (["localize", "--tables", synthetic / "T", tmp_path / "R3", "-o", tmp_path / "p3.json"],
+                 ["log", "--tables", synthetic / "T", tmp_path / "R3", "-o", tmp_path / "l3.mcap"]):
+        res = invoke(args)
+        assert res.exit_code == 0, res.stderr
+        assert "fitted on synthetic camera 7" in res.stderr and "camera 3" in res.stderr, (args[0], res.stderr)
+    res = invoke(["localize", "--tables", synthetic / "T", tmp_path / "R", "-o", tmp_path / "p7.json"])
+    assert res.exit_code == 0 and "warning" not in res.stderr, res.stderr
+
+
 def test_a_corrected_set_is_never_corrected_again(synthetic, tmp_path):
     msg = one_error(invoke(["correct", "--tables", synthetic / "T", synthetic / "C", "-o", tmp_path / "CC"]))
     assert "already corrected" in msg and str(synthetic / "C") in msg

@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from .common import emit, force_option, json_option, log, progress, run_command
+from .common import SEED, camera_seed_option, emit, force_option, json_option, log, progress, run_command
 from .groups import eval_, main, synth
 
 
@@ -25,13 +25,12 @@ def _pose(value: str | None):
 @synth.command("run")
 @click.argument("out", type=click.Path(file_okay=False))
 @click.option("--seconds", type=click.FloatRange(1.0, 3600.0), default=60.0, show_default=True, help="Length of the run (s).")
-@click.option("--seed", type=int, default=1, show_default=True, help="Seed of everything random in the run.")
+@click.option("--seed", type=SEED, default=1, show_default=True, help="Seed of everything random in the run but the camera.")
 @click.option("--kidnaps", type=click.IntRange(0, 100), default=0, show_default=True,
               help="Times the robot is picked up and put down elsewhere (odometry does not see it).")
 @click.option("--rate", type=click.Choice(["30", "15", "10", "6", "5"]), default="30", show_default=True,
               help="Frames per second rendered (the robot's walk is simulated at 30 Hz either way).")
-@click.option("--coefficients-seed", type=int, default=None,
-              help="Seed of the camera's distortion (default: --seed); the same value as a field set's = same camera.")
+@camera_seed_option
 @click.option("--supersample", type=click.Choice(["1", "3", "5"]), default="3", show_default=True,
               help="Rays per pixel side (antialiasing).")
 @force_option
