@@ -254,3 +254,160 @@ def test_fuzz_overhead_board_points_frames(base, data):
         except DataError as e:
             raise DataError(p, str(e)) from None
     _run_reader(read_frames, ".json", data.draw(broken_json(frames)))
+
+
+# --- the readers added with runs, localization, the world model and logs (issue 20, second pass)
+
+@pytest.fixture(scope="module")
+def later(tmp_path_factory, base):
+    """A 5-frame run, its pose estimates, a scenario and its world estimates, kick trials, a log."""
+    d = tmp_path_factory.mktemp("fuzz_later")
+    for args in (["synth", "run", d / "run", "--seconds", "1", "--rate", "5", "--supersample", "1"],
+                 ["localize", "--tables", base / "T", d / "run", "-o", d / "poses.json"],
+                 ["synth", "scenario", d / "scenario.json", "--kind", "figure6", "--seconds", "2", "--seed", "3"],
+                 ["track", d / "scenario.json", "-o", d / "world.json"],
+                 ["synth", "kicks", d / "trials.json", "--trials", "3", "--seed", "2"],
+                 ["log", "--tables", base / "T", d / "run", "-o", d / "log.mcap"]):
+        res = CliRunner().invoke(main, [str(a) for a in args])
+        assert res.exit_code == 0, (args, res.stderr)
+    return d
+
+
+def _run_later(later: Path, target: str, data: bytes, args: list[str]) -> None:
+    """_run_command on the `later` data (its own copy per example, as there)."""
+    _run_command(later, target, data, args)
+
+
+@BUDGET
+@given(data=st.data())
+def test_fuzz_run(later, data):
+    """A run's own keys (t, odometry, camera_pose, events, rate, robot) through its reader, and the
+    truth that scoring reads."""
+    from cmdash_tools.io.runs import load_run, run_truth
+
+    broken = data.draw(broken_json(_json(later / "run" / "set.json")))
+
+    def read(p: Path):
+        d = p.parent / "run"
+        shutil.copytree(later / "run", d)
+        (d / "set.json").write_bytes(p.read_bytes())
+        try:
+            run_truth(load_run(d))
+        except DataError as e:
+            raise DataError(p, str(e)) from None
+    _run_reader(read, ".json", broken)
+
+
+@settings(BUDGET, max_examples=6)
+@given(data=st.data())
+def test_fuzz_run_through_log(later, data, base):
+    """The same through `cmdash log` (5 frames), which also takes field sets."""
+    _run_later(later, "run/set.json", data.draw(broken_json(_json(later / "run" / "set.json"))),
+               ["log", "--tables", str(base / "T"), "{d}/run", "-o", "{out}.mcap", "--json"])
+
+
+@BUDGET
+@given(data=st.data())
+def test_fuzz_poses(later, data):
+    from cmdash_tools.io.poses import read_poses
+
+    _run_reader(read_poses, ".json", data.draw(broken_json(_json(later / "poses.json"))))
+
+
+def _small_scenario(later: Path) -> dict:
+    doc = _json(later / "scenario.json")
+    doc["steps"] = doc["steps"][:4]
+    return doc
+
+
+@BUDGET
+@given(data=st.data())
+def test_fuzz_scenario(later, data):
+    """Scenarios through `track` (four steps, so that every key path has a fair draw)."""
+    _run_later(later, "scenario.json", data.draw(broken_json(_small_scenario(later))),
+               ["track", "{d}/scenario.json", "-o", "{out}.json", "--json"])
+
+
+@BUDGET
+@given(data=st.data())
+def test_fuzz_world(later, data):
+    from cmdash_tools.io.scenario import read_world
+
+    doc = _json(later / "world.json")
+    doc["steps"] = doc["steps"][:4]
+    _run_reader(read_world, ".json", data.draw(broken_json(doc)))
+
+
+@BUDGET
+@given(data=st.data())
+def test_fuzz_kick_trials(later, data):
+    doc = _json(later / "trials.json")
+    _run_later(later, "trials.json", data.draw(broken_json(doc)), ["fit", "kicks", "{d}/trials.json", "-o", "{out}", "--json"])
+
+
+def _log_with_metadata(frames_text: str, meta_text: str) -> bytes:
+    """An MCAP file holding the two metadata records of a cmdash log with the given texts."""
+    import io
+
+    from mcap.writer import Writer
+
+    from cmdash_tools.io.mcaplog import FRAMES_METADATA, LOG_METADATA
+
+    buf = io.BytesIO()
+    w = Writer(buf)
+    w.start(profile="cmdash", library="fuzz")
+    w.add_metadata(FRAMES_METADATA, {"log_time_ns": frames_text})
+    w.add_metadata(LOG_METADATA, {"json": meta_text})
+    w.finish()
+    return buf.getvalue()
+
+
+@BUDGET
+@given(data=st.data())
+def test_fuzz_log(later, data):
+    """Logs through `cmdash view` (opened, served for no time): any bytes spliced into a real log, or
+    its frame index and header broken as JSON documents."""
+    from cmdash_tools.io.mcaplog import LogReader
+
+    good = (later / "log.mcap").read_bytes()
+    with LogReader(later / "log.mcap") as r:
+        times, meta = r.times, r.meta
+    kind = data.draw(st.sampled_from(["splice", "index", "header"]))
+    if kind == "splice":
+        i = data.draw(st.integers(0, len(good) - 1))
+        bad = good[:i] + data.draw(st.binary(max_size=16)) + good[i + data.draw(st.integers(0, 16)):]
+    elif kind == "index":
+        idx = data.draw(broken_json({"t": times}))
+        try:
+            idx = json.dumps(json.loads(idx)["t"])
+        except (ValueError, KeyError, TypeError):
+            idx = idx.decode("latin-1")
+        bad = _log_with_metadata(idx, json.dumps(meta))
+    else:
+        bad = _log_with_metadata(json.dumps(times), data.draw(broken_json(meta)).decode("latin-1"))
+    _run_later(later, "log.mcap", bad, ["view", "{d}/log.mcap", "--port", "0", "--seconds", "0", "--json"])
+
+
+@BUDGET
+@given(data=st.data())
+def test_fuzz_landmark_truth(base, data):
+    """Goals and beacons in a frame's truth (the truth's extras included) through the set's reader."""
+    from cmdash_tools.io.imageset import load_imageset
+
+    doc = _json(base / "field" / "set.json")
+    doc["frames"][0]["truth"] = {
+        "goals": [{"color": "yellow", "posts": [{"image": [20.0, 90.0], "robot": [2700.0, 300.0], "side": "left",
+                                                 "visible_fraction": 0.8}]}],
+        "beacons": [{"bands": ["pink", "yellow"], "image": [150.0, 40.0], "robot": [1350.0, 1950.0],
+                     "visible_fraction": 1.0, "band_pixels": [40, 38], "base_visible": 0.5, "field": [1350.0, 1950.0]}]}
+    broken = data.draw(broken_json(doc))
+
+    def read(p: Path):
+        d = p.parent / "set"
+        shutil.copytree(base / "field", d)
+        (d / "set.json").write_bytes(p.read_bytes())
+        try:
+            load_imageset(d)
+        except DataError as e:
+            raise DataError(p, str(e)) from None
+    _run_reader(read, ".json", broken)

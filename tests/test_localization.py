@@ -190,9 +190,9 @@ def test_bad_runs_are_one_line_errors(short_run, tmp_path):
     meta["frames"][3]["odometry"] = [0, "x", 0]
     (bad / "set.json").write_text(json.dumps(meta))
     r = run_cli(["localize", "--tables", tables, bad, "-o", tmp_path / "p.json"])
-    assert r.exit_code == 1 and "odometry" in r.output and not (tmp_path / "p.json").exists()
+    assert r.exit_code == 1 and "frames/3/odometry/1: 'x' is not a finite number" in r.output and not (tmp_path / "p.json").exists()
     meta["frames"][3]["odometry"] = [0, 0, 0]
     meta["frames"][5]["t"] = meta["frames"][4]["t"]
     (bad / "set.json").write_text(json.dumps(meta))
     r = run_cli(["eval", "localization", "--tables", tables, bad, "-o", tmp_path / "rep"])
-    assert r.exit_code == 1 and "does not increase" in r.output and not (tmp_path / "rep").exists()
+    assert r.exit_code == 1 and "frames/5/t: 0.8 is not after the previous frame's 0.8" in r.output and not (tmp_path / "rep").exists()

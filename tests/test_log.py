@@ -317,7 +317,7 @@ def test_refuses_to_overwrite_and_writes_nothing_on_bad_data(logged, tmp_path):
     meta["frames"][1]["odometry"] = [1, 2]
     (bad / "set.json").write_text(json.dumps(meta))
     r = run_cli(["log", "--tables", t, bad, "-o", o])
-    assert r.exit_code == 1 and "odometry must be" in r.stderr and not o.exists()
+    assert r.exit_code == 1 and "frames/1/odometry: has 2 items, expected 3" in r.stderr and not o.exists()
 
 
 def test_view_refuses_what_is_not_a_log(logged, tmp_path):

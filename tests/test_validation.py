@@ -194,3 +194,121 @@ def test_segment_writes_a_colour_preview_of_each_mask(synthetic, tmp_path):
         prev = cv2.imread(str(tmp_path / "S" / fr["preview"]), cv2.IMREAD_COLOR)
         assert prev.shape[1] == 2 * mask.shape[1] and prev.shape[0] > 2 * mask.shape[0]  # the key below
         assert prev[: 2 * mask.shape[0]].std() > 10  # not black
+
+
+# --- the readers of runs, poses, scenarios, world estimates, kick trials, logs and landmark truth
+
+@pytest.mark.parametrize("doc,key,value", [
+    ({"goals": [{"color": "green", "posts": []}]}, "frames/0/truth/goals/0/color", "'green'"),
+    ({"beacons": [{"bands": ["pink"], "image": [1, 2]}]}, "frames/0/truth/beacons/0/bands", "['pink']"),
+    ({"beacons": [{"bands": ["pink", "yellow"], "image": [1, 2], "visible_fraction": 2}]},
+     "frames/0/truth/beacons/0/visible_fraction", "2"),
+    ({"goals": [{"color": "yellow", "posts": [{"image": [1, 2], "side": "middle"}]}]},
+     "frames/0/truth/goals/0/posts/0/side", "'middle'"),
+])
+def test_landmark_truth_is_checked_by_the_layer(doc, key, value):
+    with pytest.raises(DataError) as e:
+        S.validate(doc, S.ITEMS, "set.json", "frames/0/truth")
+    msg = str(e.value)
+    assert msg.startswith(f"set.json: {key}: ") and value in msg, msg
+
+
+@pytest.fixture(scope="module")
+def later(tmp_path_factory, synthetic):
+    d = tmp_path_factory.mktemp("later")
+    for args in (["synth", "run", d / "R", "--seconds", "1", "--rate", "5", "--supersample", "1"],
+                 ["synth", "scenario", d / "s.json", "--kind", "figure6", "--seconds", "2"],
+                 ["track", d / "s.json", "-o", d / "w.json"],
+                 ["synth", "kicks", d / "k.json", "--trials", "3"]):
+        res = invoke(args)
+        assert res.exit_code == 0, (args, res.stderr)
+    return d
+
+
+def _broken(src, dst, mutate):
+    doc = json.loads(src.read_text())
+    mutate(doc)
+    dst.write_text(json.dumps(doc))
+    return dst
+
+
+@pytest.mark.parametrize("mutate,message", [
+    (lambda d: d["frames"][1].update(t="soon"), "frames/1/t: 'soon' is not of type 'number'"),
+    (lambda d: d["frames"][2].update(t=-1.0), "frames/2/t: -1.0 is less than the minimum of 0"),
+    (lambda d: d["frames"][3].update(odometry=[1, 2]), "frames/3/odometry: has 2 items, expected 3"),
+    (lambda d: d["frames"][0].update(odometry=[1e300, 0, 0]), "frames/0/odometry/0: 1e+300 is outside"),
+    (lambda d: d["frames"][4].update(events="kidnapped"), "frames/4/events: 'kidnapped' is not of type 'array'"),
+    (lambda d: d["frames"][2].update(t=d["frames"][1]["t"]), "frames/2/t"),
+    (lambda d: d.update(rate=0), "rate: 0 is less than or equal to the minimum of 0"),
+])
+def test_bad_runs_are_one_line_errors_in_every_command(later, synthetic, tmp_path, mutate, message):
+    import shutil
+
+    bad = tmp_path / "R"
+    shutil.copytree(later / "R", bad)
+    _broken(later / "R" / "set.json", bad / "set.json", mutate)
+    for args in (["localize", "--tables", synthetic / "T", bad, "-o", tmp_path / "p.json"],
+                 ["eval", "localization", "--tables", synthetic / "T", bad, "-o", tmp_path / "E"],
+                 ["log", "--tables", synthetic / "T", bad, "-o", tmp_path / "l.mcap"]):
+        msg = one_error(invoke(args))
+        assert msg.startswith(f"error: {bad / 'set.json'}: ") and message in msg, (args[0], msg)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["R"]
+
+
+def test_bad_poses_world_and_trials_name_key_and_value(later, tmp_path):
+    from cmdash_tools.io.poses import read_poses
+    from cmdash_tools.io.scenario import read_world
+
+    p = tmp_path / "p.json"
+    p.write_text(json.dumps({"format": "cmdash-poses/1", "run": "r", "frames": [
+        {"id": "1", "t": 0.0, "pose": [0, 0, 0], "cov": [[1, 0, 0], [0, 1, 0], [0, 0, "x"]]}]}))
+    with pytest.raises(DataError, match=r"frames/0/cov/2/2: 'x' is not a finite number"):
+        read_poses(p)
+    w = _broken(later / "w.json", tmp_path / "w.json", lambda d: d["steps"][1]["ball"].update(source="radar"))
+    with pytest.raises(DataError, match=r"steps/1/ball/source: 'radar' is not one of"):
+        read_world(w)
+    k = _broken(later / "k.json", tmp_path / "k.json", lambda d: d["trials"][2].update(ball_after=[0, math.inf]))
+    assert "trials/2/ball_after" in one_error(invoke(["fit", "kicks", k, "-o", tmp_path / "T"]))
+    assert not (tmp_path / "T").exists()
+
+
+def test_bad_scenarios_name_key_and_value(later, tmp_path):
+    s = _broken(later / "s.json", tmp_path / "s.json",
+                lambda d: d["steps"][3]["teammates"][0].update(player=0) if d["steps"][3].get("teammates")
+                else d["steps"][3].update(teammates=[{"player": 0}]))
+    msg = one_error(invoke(["track", s, "-o", tmp_path / "w.json"]))
+    assert "steps/3/teammates/0/player: 0 is less than the minimum of 1" in msg and str(s) in msg
+    s = _broken(later / "s.json", tmp_path / "s2.json", lambda d: d["kicks"]["forward"].update(mean=[1.0, "far"]))
+    msg = one_error(invoke(["eval", "worldmodel", s, "-o", tmp_path / "E"]))
+    assert "kicks/forward/mean/1: 'far' is not a finite number" in msg
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.json", "s2.json"]
+
+
+def test_a_damaged_log_index_is_named(tmp_path):
+    from cmdash_tools.io.mcaplog import LOG_FORMAT
+
+    from .test_fuzz_readers import _log_with_metadata
+
+    p = tmp_path / "l.mcap"
+    p.write_bytes(_log_with_metadata("[0, 5, 5]", json.dumps({"format": LOG_FORMAT})))
+    msg = one_error(invoke(["view", p, "--port", "0", "--seconds", "0"]))
+    assert "cmdash.frames/log_time_ns/2: 5 is not after the previous frame's 5" in msg and str(p) in msg
+    p.write_bytes(_log_with_metadata("[0, 5.5]", json.dumps({"format": LOG_FORMAT})))
+    assert "cmdash.frames/log_time_ns/1: 5.5 is not an integer" in one_error(invoke(["view", p, "--port", "0", "--seconds", "0"]))
+    p.write_bytes(_log_with_metadata("[0, 5]", json.dumps({"format": LOG_FORMAT, "frames": 3})))
+    assert "cmdash.log/frames: 3 frames" in one_error(invoke(["view", p, "--port", "0", "--seconds", "0"]))
+
+
+@pytest.mark.parametrize("args", [
+    ["localize", "--tables", "T", "R", "-o", "p.json", "--start", "nan,0,0"],
+    ["localize", "--tables", "T", "R", "-o", "p.json", "--start", "1e400,0,0"],
+    ["synth", "run", "R", "--seed", "-1"], ["synth", "run", "R", "--camera-seed", "-3"],
+    ["synth", "scenario", "s.json", "--kind", "figure6", "--seed", "-1"],
+    ["synth", "kicks", "k.json", "--seed", "-2"], ["synth", "run", "R", "--seconds", "nan"],
+    ["view", "l.mcap", "--seconds", "inf"], ["log", "--tables", "T", "R", "-o", "l.mcap", "--linger", "nan"],
+])
+def test_numeric_options_of_the_later_commands_are_usage_errors(args, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = invoke(args)
+    assert res.exit_code == 2 and "Traceback" not in res.stderr and "Invalid value" in res.stderr, res.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -1,6 +1,7 @@
 """The world model: binding parity, scenarios, the Figure 6 regression, commands end to end, bad input."""
 
 import json
+import re
 import math
 
 import numpy as np
@@ -213,22 +214,26 @@ def _doc(scenario):
 
 
 @pytest.mark.parametrize("mutate, words", [
-    (lambda d: d["steps"][3].pop("pose"), "step 3: missing pose"),
-    (lambda d: d["steps"][5].update(kick="chip"), "step 5.kick"),
+    (lambda d: d["steps"][3].pop("pose"), "steps/3: 'pose' is a required property"),
+    (lambda d: d["steps"][5].update(kick="chip"), "steps/5/kick: 'chip'"),
     (lambda d: d["steps"][7].update(t=-5.0), "goes back in time"),
     (lambda d: d["steps"][2].update(camera_pose=[[1, 0], [0, 1]]), "camera_pose"),
-    (lambda d: d["steps"][2]["teammates"][0].update(role="striker"), "unknown role"),
+    (lambda d: d["steps"][2]["teammates"][0].update(role="striker"), "steps/2/teammates/0/role: 'striker' is not one of"),
     (lambda d: d.update(format="cmdash-scenario/9"), "unknown format"),
     (lambda d: d["steps"][1]["teammates"][0].update(ball={"field": [0, 0], "cov": [[1, 2], [2, 1]], "age": 0}),
      "positive semi-definite"),
-    (lambda d: d.update(steps=[]), "non-empty"),
+    (lambda d: d.update(steps=[]), "steps: [] should be non-empty"),
+    (lambda d: d["steps"][4].update(t=float("nan")), "steps/4/t"),
+    (lambda d: d["camera"].update(fx=0), "camera/fx: 0"),
+    (lambda d: d["steps"][6]["detections"].update(ball={"robot": [1e300, 0]}), "steps/6/detections/ball/robot"),
+    (lambda d: d["steps"][6].update(possession="yes"), "steps/6/possession: 'yes' is not of type 'boolean'"),
 ])
 def test_bad_scenarios_are_one_line_errors(scenario, tmp_path, mutate, words):
     d = _doc(scenario)
     mutate(d)
     p = tmp_path / "bad.json"
     p.write_text(json.dumps(d))
-    with pytest.raises(DataError, match=words.replace("(", r"\(").replace(".", r"\.")):
+    with pytest.raises(DataError, match=re.escape(words)):
         read_scenario(p)
     res = run_cli(["track", p, "-o", tmp_path / "w.json"])
     assert res.exit_code == 1 and len(res.stderr.strip().splitlines()) == 1 and str(p) in res.stderr
@@ -243,4 +248,8 @@ def test_bad_trials_are_one_line_errors(tmp_path):
     assert res.exit_code == 1 and "at least 3" in res.stderr and not (tmp_path / "T").exists()
     p.write_text(json.dumps({"format": "cmdash-kick-trials/1", "trials": [{"kick": "forward", "pose": [0, 0]}]}))
     res = run_cli(["fit", "kicks", p, "-o", tmp_path / "T"])
-    assert res.exit_code == 1 and "trial 0" in res.stderr
+    assert res.exit_code == 1 and "trials/0: 'ball_before' is a required property" in res.stderr
+    p.write_text(json.dumps({"format": "cmdash-kick-trials/1", "trials": [
+        {"kick": "for ward", "pose": [0, 0, 0], "ball_before": [0, 0], "ball_after": [1000, 0]}]}))
+    res = run_cli(["fit", "kicks", p, "-o", tmp_path / "T"])
+    assert res.exit_code == 1 and "trials/0/kick: 'for ward' does not match" in res.stderr

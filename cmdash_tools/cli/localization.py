@@ -10,7 +10,8 @@ from .common import SEED, camera_seed_option, emit, force_option, json_option, l
 from .groups import eval_, main, synth
 
 
-def _pose(value: str | None):
+def _pose(ctx, param, value: str | None):
+    """--start's x,y,theta (mm, mm, rad) as three finite numbers, or a usage error naming the option."""
     if value is None:
         return None
     try:
@@ -19,6 +20,13 @@ def _pose(value: str | None):
         p = []
     if len(p) != 3:
         raise click.BadParameter("give x,y,theta (mm, mm, rad)")
+    from ..errors import DataError
+    from ..io import schema as S
+
+    try:  # the pose of every file, checked by the one layer: finite, within 10 km
+        S.validate(p, S.POSE, None, "x,y,theta")  # "x,y,theta/0: nan is not a finite number"
+    except DataError as e:
+        raise click.BadParameter(str(e)) from None
     return p
 
 
@@ -56,7 +64,7 @@ def run_cmd(out, seconds, seed, kidnaps, rate, coefficients_seed, supersample, f
 @click.option("--tables", required=True, type=click.Path(file_okay=False), help="Bundle with the colour table.")
 @click.argument("run", type=click.Path())
 @click.option("-o", "out", required=True, type=click.Path(dir_okay=False), help="The pose estimates (cmdash-poses/1).")
-@click.option("--start", default=None, help="Initial field pose x,y,theta (mm, mm, rad); default: anywhere.")
+@click.option("--start", default=None, callback=_pose, help="Initial field pose x,y,theta (mm, mm, rad); default: anywhere.")
 @force_option
 @json_option
 @run_command
@@ -68,7 +76,7 @@ def localize_cmd(tables, run, out, start, force, as_json):
     from ..localize.run import localize_file
 
     check_output(out, force)
-    doc, s = localize_file(run, tables, start=_pose(start),
+    doc, s = localize_file(run, tables, start=start,
                            progress=lambda it: progress(it, "frames", length=len(it)))
     write_poses(out, doc)
     s["poses"] = str(out)

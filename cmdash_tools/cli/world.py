@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from .common import emit, force_option, json_option, log, run_command
+from .common import SEED, emit, force_option, json_option, log, run_command
 from .groups import eval_, fit, main, synth
 
 _KINDS = ("figure6", "occluded_roll", "mislocalized_teammate", "game_manager", "mixed")
@@ -18,7 +18,7 @@ def _fmt(v, unit=" mm"):
 @synth.command("scenario")
 @click.argument("out", type=click.Path(dir_okay=False))
 @click.option("--kind", type=click.Choice(_KINDS), required=True, help="Which story the scenario tells.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Draws the positions, the noise and the events.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Draws the positions, the noise and the events.")
 @click.option("--seconds", type=click.FloatRange(0.1, 3600), default=None, help="Override the kind's duration (s).")
 @force_option
 @json_option
@@ -98,7 +98,7 @@ def eval_worldmodel_cmd(scenario, out, tables, force, as_json):
 
 @synth.command("kicks")
 @click.argument("out", type=click.Path(dir_okay=False))
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Draws the simulated kicks' outcomes.")
 @click.option("--trials", "per_kick", type=click.IntRange(3, 10000), default=200, show_default=True, help="Trials per kick.")
 @force_option
 @json_option

@@ -15,6 +15,7 @@ from collections import OrderedDict
 from pathlib import Path
 
 from ..errors import DataError
+from . import schema as S
 
 PROFILE = "cmdash"
 LIBRARY = "cmdash-tools"
@@ -90,6 +91,38 @@ class LogWriter:
         self._w.finish()
 
 
+# The frame index and the log's own header (the validation layer, io/schema.py): log times in integer
+# ns, strictly increasing; the header an object of this format.
+FRAMES_SCHEMA = S.obj({"log_time_ns": {"type": "array", "items": S.number(0, 2**63 - 1, integer=True)}})
+META_SCHEMA = S.obj({"format": {"const": LOG_FORMAT}},
+                    {"run": {"type": "string"}, "frames": S.COUNT, "camera": S.nullable(S.CAMERA),
+                     "classes": S.array_of(S.NAME), "image_format": {"enum": ["jpeg", "png"]}})
+
+
+def _read_index(path: Path, meta: dict) -> tuple[list[int], dict]:
+    """The frame log times (ns) and the header from the two metadata records; DataError naming the
+    record, the key and the value."""
+    doc = {}
+    for record, key in ((FRAMES_METADATA, "log_time_ns"), (LOG_METADATA, "json")):
+        try:
+            doc[record] = json.loads(meta[record][key])
+        except KeyError:
+            raise DataError(path, f"{record} metadata: missing {key}") from None
+        except json.JSONDecodeError as e:
+            raise DataError(path, f"{record} metadata/{key}: not JSON ({e.msg})") from None
+    S.validate({"log_time_ns": doc[FRAMES_METADATA]}, FRAMES_SCHEMA, path, FRAMES_METADATA)
+    S.validate(doc[LOG_METADATA], META_SCHEMA, path, LOG_METADATA)
+    times = doc[FRAMES_METADATA]
+    if "frames" in doc[LOG_METADATA] and doc[LOG_METADATA]["frames"] != len(times):
+        raise DataError(path, f"{LOG_METADATA}/frames: {doc[LOG_METADATA]['frames']} frames, but the frame index "
+                              f"lists {len(times)} (an unfinished or damaged log)")
+    for k in range(1, len(times)):
+        if times[k] <= times[k - 1]:
+            raise DataError(path, f"{FRAMES_METADATA}/log_time_ns/{k}: {times[k]} is not after the previous "
+                                  f"frame's {times[k - 1]}")
+    return times, doc[LOG_METADATA]
+
+
 def encode(msg: dict) -> bytes:
     """A message's bytes on the wire and in the file: compact JSON (UTF-8)."""
     return json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
@@ -127,11 +160,10 @@ class LogReader:
             self._f.close()
             raise DataError(self.path, f"is an MCAP file but not a cmdash log (no {FRAMES_METADATA} metadata)")
         try:
-            self.times: list[int] = json.loads(meta[FRAMES_METADATA]["log_time_ns"])
-            self.meta: dict = json.loads(meta[LOG_METADATA]["json"])
-        except (KeyError, json.JSONDecodeError):
+            self.times, self.meta = _read_index(self.path, meta)
+        except DataError:
             self._f.close()
-            raise DataError(self.path, f"{FRAMES_METADATA} metadata is damaged") from None
+            raise
         self.topics = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
         self.schemas = {summary.schemas[c.schema_id].name: json.loads(summary.schemas[c.schema_id].data)
                         for c in summary.channels.values()}
@@ -161,7 +193,10 @@ class LogReader:
             t = self.times[k]
             out = {}
             for _, channel, message in self._r.iter_messages(starting_at=t, ending_before=t + 1, log_time_order=False):
-                out[channel.topic] = json.loads(message.data)
+                try:
+                    out[channel.topic] = json.loads(message.data)
+                except (json.JSONDecodeError, UnicodeDecodeError):
+                    raise DataError(self.path, f"frame {k} {channel.topic}: the message is not JSON") from None
             self._cache[k] = out
             while len(self._cache) > self._cache_frames:
                 self._cache.popitem(last=False)

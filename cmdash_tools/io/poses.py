@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import DataError
+from . import schema as S
 from .atomic import read_json, write_json
 
 FORMAT = "cmdash-poses/1"
@@ -27,16 +27,14 @@ def write_poses(path: str | Path, doc: dict) -> None:
     write_json(path, doc)
 
 
+POSES_SCHEMA = S.obj({"frames": S.array_of(S.obj({"id": S.NAME, "t": S.TIME, "pose": S.POSE, "cov": S.COV3},
+                                                  {"resets": S.COUNT}))},
+                     {"run": {"type": "string"}})
+
+
 def read_poses(path: str | Path) -> dict:
-    """The document, checked: every frame has an id, a finite t, a pose of 3 and a 3x3 cov."""
+    """The document, checked by the validation layer (io/schema.py): every frame has an id, a finite
+    t (s), a pose [x, y, theta] (mm, mm, rad) and a 3x3 cov; DataError naming the key and value."""
     d = read_json(path, FORMAT)
-    frames = d.get("frames")
-    if not isinstance(frames, list):
-        raise DataError(path, "missing frames list")
-    for k, f in enumerate(frames):
-        ok = isinstance(f, dict) and isinstance(f.get("id"), str) and isinstance(f.get("t"), (int, float))
-        ok = ok and isinstance(f.get("pose"), list) and len(f["pose"]) == 3 and all(math.isfinite(v) for v in f["pose"])
-        ok = ok and np.asarray(f.get("cov"), float).shape == (3, 3)
-        if not ok:
-            raise DataError(path, f"frame entry {k} needs id, t, pose [x, y, theta] and a 3x3 cov")
+    S.validate(d, POSES_SCHEMA, path)
     return d

@@ -88,19 +88,36 @@ CAMERA = obj({"width": number(1, 10000, integer=True), "height": number(1, 10000
               "fx": number(0, 1e6, exclusive_min=True), "fy": number(0, 1e6, exclusive_min=True),
               "cx": number(-PIXELS, PIXELS), "cy": number(-PIXELS, PIXELS)})
 
-# Truth and detections share one schema (spec/formats.md, "Truth and detections").
+TIME = number(-1e9, 1e9)                   # s (a run's or a scenario's clock: any start, ~30 years either way)
+AGE = number(0, 1e9)                       # s since something was last seen
+COUNT = number(0, 2**53, integer=True)
+VISIBLE = number(0, 1)                     # the truth's `visible_fraction`: a share of the item in view
+HEADING = number(-100, 100)                # rad (any turn count a writer may leave unwrapped)
+# The field's landmark colours (calib_data/field_2005.json): goals yellow or sky blue, beacons two
+# bands of pink with yellow or sky blue.
+GOAL_COLOR = {"enum": ["yellow", "skyblue"]}
+BAND_COLOR = {"enum": ["pink", "yellow", "skyblue"]}
+
+# Truth and detections share one schema (spec/formats.md, "Truth and detections"); the optional keys
+# beyond the spec are the truth's extras (synth/truth.py, synth/landmark_truth.py).
 ITEMS = obj(optional={
     "lines": array_of(obj({"image": matrix(2, 2, PIXELS)}, {"robot": matrix(2, 2, MM)})),
     "corners": array_of(obj({"type": {"enum": ["L", "T", "X"]}, "image": PIXEL},
-                            {"robot": GROUND, "heading": number(-100, 100)})),
-    "center_circle": nullable(obj({"image": PIXEL}, {"robot": GROUND, "heading": number(-100, 100)})),
+                            {"robot": GROUND, "heading": HEADING, "visible_fraction": VISIBLE})),
+    "center_circle": nullable(obj({"image": PIXEL}, {"robot": GROUND, "heading": HEADING,
+                                                     "visible_fraction": VISIBLE})),
     "robots": array_of(obj({"bbox": point(4, PIXELS)},
                            {"team": {"type": "string"}, "distance": nullable(number(0, MM)),
-                            "robot": nullable(GROUND)})),
+                            "robot": nullable(GROUND), "visible_fraction": VISIBLE})),
     "ball": nullable(obj({"image": PIXEL}, {"radius_px": number(0, PIXELS, exclusive_min=True),
-                                            "robot": nullable(GROUND)})),
-    "goals": array_of(obj({"color": NAME}, {"posts": array_of(obj({"image": PIXEL}, {"robot": nullable(GROUND)}))})),
-    "beacons": array_of(obj({"bands": array_of(NAME), "image": PIXEL}, {"robot": nullable(GROUND)})),
+                                            "robot": nullable(GROUND), "visible_fraction": VISIBLE})),
+    "goals": array_of(obj({"color": GOAL_COLOR},
+                          {"posts": array_of(obj({"image": PIXEL},
+                                                 {"robot": nullable(GROUND), "side": {"enum": ["left", "right"]},
+                                                  "visible_fraction": VISIBLE}))})),
+    "beacons": array_of(obj({"bands": {**array_of(BAND_COLOR, 2), "maxItems": 2}, "image": PIXEL},
+                            {"robot": nullable(GROUND), "visible_fraction": VISIBLE, "base_visible": VISIBLE,
+                             "field": nullable(GROUND), "band_pixels": array_of(COUNT)})),
 })
 
 

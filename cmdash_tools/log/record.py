@@ -67,29 +67,26 @@ def frame_times(imageset: ImageSet) -> list[float]:
         rate = float(imageset.meta.get("rate", DEFAULT_RATE))
         return [k / rate for k in range(len(fr))]
     out = []
-    for f in fr:
-        t = f.extra.get("t")
-        if not isinstance(t, (int, float)) or isinstance(t, bool) or not np.isfinite(t) or t < 0:
-            raise DataError(imageset.json_path, f"frame {f.id}: t must be a non-negative number of seconds, got {t!r}")
+    for k, f in enumerate(fr):
+        if "t" not in f.extra:
+            raise DataError(imageset.json_path, f"frames/{k}: 't' is a required property (some frames have t, this one not)")
+        t = f.extra.get("t")  # a number >= 0 (check_run)
         if out and seconds_to_ns(t) <= seconds_to_ns(out[-1]):
-            raise DataError(imageset.json_path, f"frame {f.id}: t={t} is not after the previous frame's t={out[-1]}")
+            raise DataError(imageset.json_path, f"frames/{k}/t: {t!r} is not after the previous frame's {out[-1]!r} "
+                                                f"(a log's frame times are whole nanoseconds)")
         out.append(float(t))
     return out
 
 
 def check_run(imageset: ImageSet) -> None:
-    """DataError unless the set can be logged: kind run or field, frames, a camera pose on each,
-    odometry (where given) as three numbers."""
+    """DataError unless the set can be logged: kind run or field, frames, a camera pose on each, and a
+    run's t and odometry (where a field set gives them, the same) as the validation layer checks them
+    (io/runs.py)."""
+    from ..io.runs import check_frames
+
     if imageset.kind not in ("run", "field"):
         raise DataError(imageset.json_path, f"is a set of kind {imageset.kind!r}, `cmdash log` needs a run (or a field set)")
-    imageset.require_frames()
-    for f in imageset.frames:
-        if f.camera_pose is None:
-            raise DataError(imageset.json_path, f"frame {f.id} has no camera_pose (vision needs the camera's pose)")
-        od = f.extra.get("odometry")
-        if od is not None and (not isinstance(od, list) or len(od) != 3
-                               or not all(isinstance(x, (int, float)) and np.isfinite(x) for x in od)):
-            raise DataError(imageset.json_path, f"frame {f.id}: odometry must be [x, y, theta], finite numbers")
+    check_frames(imageset, run=imageset.kind == "run")
 
 
 class Recorder:
