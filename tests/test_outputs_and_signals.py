@@ -127,3 +127,14 @@ def test_piped_progress_is_lines(base, tmp_path):
     _, err = p.communicate(timeout=120)
     assert p.returncode == 0, err
     assert "correcting 3/3" in err.splitlines()
+
+
+@pytest.mark.parametrize("args,last", [
+    (["synth", "field", "{t}/F", "--frames", "2", "--supersample", "1"], "rendering 2/2"),
+    (["synth", "run", "{t}/R", "--seconds", "1", "--rate", "5", "--supersample", "1"], "rendering 5/5"),
+])
+def test_piped_progress_of_the_renderers_is_lines(args, last, tmp_path):
+    p = _cmdash([a.format(t=tmp_path) for a in args])
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    assert last in err.splitlines() and "rendering 1/" in err, err

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-
 import click
 
 from .common import SEED, camera_seed_option, emit, force_option, json_option, log, progress, run_command
@@ -51,7 +49,7 @@ def run_cmd(out, seconds, seed, kidnaps, rate, coefficients_seed, supersample, f
     from ..synth.run import render_run
 
     check_outputs(out, True, force)
-    bar = click.progressbar(length=int(seconds * int(rate)), label="rendering", file=sys.stderr)
+    bar = progress(None, "rendering", length=int(seconds * int(rate)))
     with bar:
         s = render_run(out, seconds, seed, kidnaps, float(rate), coefficients_seed, int(supersample), force,
                        on_frame=lambda k, n: bar.update(1))

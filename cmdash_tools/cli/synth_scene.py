@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import click
 
 from ..io.atomic import check_output
-from .common import SEED, camera_seed_option, emit, force_option, json_option, log, run_command
+from .common import SEED, camera_seed_option, emit, force_option, json_option, log, progress, run_command
 from .common import workers_option
 from .groups import synth
 
@@ -44,7 +43,7 @@ def field_cmd(out, frames, seed, coefficients_seed, roll_deg, no_distortion, sup
     if sheet:
         check_output(sheet, force)
         check_output(_mask_sheet_path(Path(sheet)), force)
-    bar = click.progressbar(length=frames, label="rendering", file=sys.stderr)
+    bar = progress(None, "rendering", length=frames)
     keep = []
 
     def on_frame(k, yuv, mask):
