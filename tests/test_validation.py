@@ -312,3 +312,11 @@ def test_numeric_options_of_the_later_commands_are_usage_errors(args, tmp_path, 
     res = invoke(args)
     assert res.exit_code == 2 and "Traceback" not in res.stderr and "Invalid value" in res.stderr, res.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_track_refuses_a_bundle_without_a_kick_table(later, synthetic, tmp_path):
+    for cmd in (["track", later / "s.json", "-o", tmp_path / "w.json"],
+                ["eval", "worldmodel", later / "s.json", "-o", tmp_path / "E"]):
+        msg = one_error(invoke([*cmd, "--tables", synthetic / "T"]))
+        assert "has no kick table" in msg and str(synthetic / "T" / "manifest.json") in msg
+    assert list(tmp_path.iterdir()) == []

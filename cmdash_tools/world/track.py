@@ -28,6 +28,11 @@ def kick_rows(sc: Scenario, tables: str | Path | None) -> tuple[list[str], np.nd
         from ..io.tables import load_bundle
 
         b = load_bundle(tables)
+        if not b.has("kicks"):
+            # --tables is given for its kick table: without one the scenario's kicks would be used
+            # silently, and the user would believe the fitted table was.
+            raise DataError(Path(tables) / "manifest.json", "bundle has no kick table (fit one with "
+                                                            "`cmdash fit kicks TRIALS -o TABLES`, or leave out --tables)")
         if b.has("kicks"):
             status, msg, loaded = _core.kick_load_table(np.frombuffer(b.raw("kicks"), np.uint8))
             if status != 0:
