@@ -83,9 +83,10 @@ def build_report(run, ev: dict, summary: dict) -> Report:
                 label="estimate" if n == 0 else None)
     dr = est["dead_reckoning"]["pose"]
     ax.plot(dr[:, 0], dr[:, 1], color="tab:gray", lw=0.8, ls="--", label="odometry (dead reckoning)")
-    for k in kid:
-        ax.plot(*tr[k, :2], marker="x", color="r", ms=9)
-    ax.legend(fontsize=8, loc="lower right")
+    for n, k in enumerate(kid):
+        ax.plot(*tr[k, :2], marker="x", color="r", ms=9, ls="", label="kidnapped: put down here" if n == 0 else None)
+    # Below the field: inside, the key hid a beacon (the figure is saved with a tight bounding box).
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.05), ncol=4, frameon=False)
     rep.figure(fig, "trajectory.png", "Trajectory on the field: truth, estimate, odometry from the first true pose; x: kidnaps")
     rk = ev["scores"]["mcl"]["kidnaps"]
     if rk:
