@@ -387,6 +387,12 @@ def test_fuzz_log(later, data):
         bad = _log_with_metadata(json.dumps(times), data.draw(broken_json(meta)).decode("latin-1"))
     _run_later(later, "log.mcap", bad, ["view", "{d}/log.mcap", "--port", "0", "--seconds", "0", "--json"])
 
+    def read_every_frame(p: Path):  # what the viewer's page asks for, frame by frame
+        with LogReader(p) as r:
+            for k in range(len(r)):
+                r.frame(k)
+    _run_reader(read_every_frame, ".mcap", bad)
+
 
 @BUDGET
 @given(data=st.data())

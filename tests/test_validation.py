@@ -320,3 +320,23 @@ def test_track_refuses_a_bundle_without_a_kick_table(later, synthetic, tmp_path)
         msg = one_error(invoke([*cmd, "--tables", synthetic / "T"]))
         assert "has no kick table" in msg and str(synthetic / "T" / "manifest.json") in msg
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_log_damaged_anywhere_is_one_line_error(later, synthetic, tmp_path):
+    """16 bad bytes at 100 places across a real log (header, chunks, their lengths, the summary): opening
+    it and reading every frame returns or raises DataError naming the file (a damaged chunk raised the
+    decompressor's error, a damaged length OverflowError, a damaged schema UnicodeDecodeError)."""
+    from cmdash_tools.io.mcaplog import LogReader
+
+    good_path = tmp_path / "l.mcap"
+    assert invoke(["log", "--tables", synthetic / "T", later / "R", "-o", good_path]).exit_code == 0
+    good = good_path.read_bytes()
+    bad_path = tmp_path / "bad.mcap"
+    for i in np.linspace(0, len(good) - 1, 100).astype(int):
+        bad_path.write_bytes(good[:i] + b"\xff\x00\x13\x77" * 4 + good[i + 16:])
+        try:
+            with LogReader(bad_path) as r:
+                for k in range(len(r)):
+                    r.frame(k)
+        except DataError as e:
+            assert str(bad_path) in str(e) and "\n" not in str(e), (i, str(e))

@@ -27,6 +27,22 @@ LOG_FORMAT = "cmdash-log/1"
 CHUNK_SIZE = 256 * 1024
 
 
+def _damage_errors() -> tuple:
+    """What reading a damaged MCAP file raises besides McapError: bad lengths (ValueError, OverflowError,
+    MemoryError for a huge one, EOFError), and the chunk decompressors' errors (zstandard.ZstdError; lz4
+    raises RuntimeError)."""
+    from mcap.exceptions import McapError
+
+    errors: list = [McapError, ValueError, EOFError, OSError, OverflowError, MemoryError, RuntimeError]
+    try:
+        import zstandard
+
+        errors.append(zstandard.ZstdError)
+    except ImportError:
+        pass
+    return tuple(errors)
+
+
 def seconds_to_ns(t: float) -> int:
     """A time in seconds to MCAP's integer nanoseconds (rounded to the nearest)."""
     return int(round(float(t) * 1e9))
@@ -137,7 +153,6 @@ class LogReader:
     """
 
     def __init__(self, path: str | Path, cache_frames: int = 64):
-        from mcap.exceptions import McapError
         from mcap.reader import make_reader
 
         self.path = Path(path)
@@ -153,7 +168,7 @@ class LogReader:
             if summary is None:
                 raise DataError(self.path, "has no MCAP summary (an unfinished log?)")
             meta = {m.name: m.metadata for m in self._r.iter_metadata()}
-        except (McapError, ValueError, EOFError, OSError) as e:
+        except _damage_errors() as e:
             self._f.close()
             raise DataError(self.path, f"not a readable MCAP log ({e})") from None
         if FRAMES_METADATA not in meta or LOG_METADATA not in meta:
@@ -164,9 +179,13 @@ class LogReader:
         except DataError:
             self._f.close()
             raise
-        self.topics = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
-        self.schemas = {summary.schemas[c.schema_id].name: json.loads(summary.schemas[c.schema_id].data)
-                        for c in summary.channels.values()}
+        try:
+            self.topics = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+            self.schemas = {summary.schemas[c.schema_id].name: json.loads(summary.schemas[c.schema_id].data)
+                            for c in summary.channels.values()}
+        except (KeyError, ValueError) as e:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
+            self._f.close()
+            raise DataError(self.path, f"a channel's schema is damaged ({type(e).__name__})") from None
         self.message_counts = dict(summary.statistics.channel_message_counts) if summary.statistics else {}
         self.channel_topics = {cid: c.topic for cid, c in summary.channels.items()}
 
@@ -183,7 +202,8 @@ class LogReader:
         self.close()
 
     def frame(self, k: int) -> dict[str, dict]:
-        """Frame k's messages, topic -> decoded JSON (k from 0)."""
+        """Frame k's messages, topic -> decoded JSON (k from 0); DataError when the log's part that holds
+        them is damaged."""
         if not 0 <= k < len(self.times):
             raise IndexError(f"frame {k} outside 0..{len(self.times) - 1}")
         with self._lock:
@@ -192,7 +212,11 @@ class LogReader:
                 return self._cache[k]
             t = self.times[k]
             out = {}
-            for _, channel, message in self._r.iter_messages(starting_at=t, ending_before=t + 1, log_time_order=False):
+            try:
+                items = list(self._r.iter_messages(starting_at=t, ending_before=t + 1, log_time_order=False))
+            except _damage_errors() as e:
+                raise DataError(self.path, f"frame {k}: its chunk is damaged ({e})") from None
+            for _, channel, message in items:
                 try:
                     out[channel.topic] = json.loads(message.data)
                 except (json.JSONDecodeError, UnicodeDecodeError):

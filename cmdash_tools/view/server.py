@@ -23,6 +23,7 @@ from importlib import resources
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
+from ..errors import DataError
 from ..io.mcaplog import LogReader
 
 STATIC_TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
@@ -169,6 +170,9 @@ class Handler(BaseHTTPRequestHandler):
                     return self._json(src.frame(k))
                 except (ValueError, IndexError) as e:
                     return self._json({"error": str(e)}, 404)
+                except DataError as e:
+                    # A damaged frame in the log: the page shows the one-line error, the server goes on.
+                    return self._json({"error": str(e)}, 422)
             if path == "/api/events" and src.live:
                 return self._events(src)
             return self._json({"error": f"no such resource {path}"}, 404)
