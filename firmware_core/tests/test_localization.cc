@@ -84,7 +84,7 @@ TEST(LocalizationMotion, NoiseGrowsWithTheMotion) {
   auto spread = [&](const Pose2& delta) {
     SampleSet s;
     s.resize(2000);
-    motion_update(p, delta, &s, &rng);
+    motion_update(p, delta, 0.0, &s, &rng);
     double mx = 0, vx = 0;
     for (int i = 0; i < s.n; ++i) mx += s.x[i];
     mx /= s.n;
@@ -98,6 +98,34 @@ TEST(LocalizationMotion, NoiseGrowsWithTheMotion) {
   EXPECT_NEAR(walk.second, p.trans_floor + p.trans_per_mm * 100, 1.0);
 }
 
+TEST(LocalizationMotion, AStuckShareStaysWhereItWas) {
+  LocalizationParams p;
+  Rng rng(5);
+  SampleSet s;
+  s.resize(4000);
+  motion_update(p, Pose2{200, 0, 1.0}, 0.25, &s, &rng);
+  int stayed = 0, moved = 0;
+  for (int i = 0; i < s.n; ++i) {
+    // Stuck: within a few floor sigmas of the start, heading unchanged; the others walked and turned.
+    if (std::hypot(s.x[i], s.y[i]) < 5 * p.trans_floor && std::fabs(s.theta[i]) < 5 * p.rot_floor) ++stayed;
+    if (std::fabs(s.x[i] - 200) < 5 * (p.trans_floor + p.trans_per_mm * 200 + p.trans_per_rad) &&
+        std::fabs(s.theta[i] - 1.0) < 5 * (p.rot_floor + p.rot_per_rad * 1.0 + p.rot_per_mm * 200))
+      ++moved;
+  }
+  EXPECT_NEAR(stayed / 4000.0, 0.25, 0.03);
+  EXPECT_EQ(stayed + moved, s.n);
+  // Being stuck lasts: with no new entries, stuck_stay of the stuck samples stand still again.
+  int flagged = 0;
+  for (int i = 0; i < s.n; ++i) flagged += s.stuck[i];
+  EXPECT_EQ(flagged, stayed);
+  const SampleSet before = s;
+  motion_update(p, Pose2{200, 0, 1.0}, 0.0, &s, &rng);
+  int still = 0;
+  for (int i = 0; i < s.n; ++i)
+    still += before.stuck[i] && std::hypot(s.x[i] - before.x[i], s.y[i] - before.y[i]) < 5 * p.trans_floor;
+  EXPECT_NEAR(static_cast<double>(still) / stayed, p.stuck_stay, 0.06);
+}
+
 TEST(LocalizationSensor, DistanceTablesKnowTheLines) {
   LineDistanceTables t;
   ASSERT_TRUE(t.build(field_2005(), 20));
@@ -106,6 +134,27 @@ TEST(LocalizationSensor, DistanceTablesKnowTheLines) {
   EXPECT_LE(t.distance(1, 0, 1000), 15);
   EXPECT_LE(t.distance(0, 180, 0), 15);         // the circle counts for both
   EXPECT_LE(t.distance(1, 0, -180), 15);
+  // The 2005 field is symmetric about both axes: one quadrant is stored. A field that is not (one
+  // penalty area's front line missing) keeps the whole carpet; both answer like the lines themselves.
+  EXPECT_TRUE(t.quadrant());
+  FieldModel lop = field_2005();
+  for (int k = 0; k < lop.n_segments; ++k)
+    if (lop.segments[k].x1 == -2050.0f && lop.segments[k].x2 == -2050.0f) lop.segments[k] = lop.segments[--lop.n_segments];
+  LineDistanceTables u;
+  ASSERT_TRUE(u.build(lop, 20));
+  EXPECT_FALSE(u.quadrant());
+  EXPECT_LE(t.distance(1, -2050, 300), 15);
+  EXPECT_GT(u.distance(1, -2050, 300), 500);  // the goal line (x = -2700) or the halfway line is nearest
+  EXPECT_LE(u.distance(1, 2050, 300), 15);
+  Rng rng(4);
+  for (int k = 0; k < 200; ++k) {
+    const double x = (2 * rng.uniform() - 1) * 2900, y = (2 * rng.uniform() - 1) * 2000;
+    for (int axis = 0; axis < 2; ++axis) {
+      // The stored quadrant answers for the whole carpet, mirrored.
+      EXPECT_NEAR(t.distance(axis, x, y), t.distance(axis, -x, y), 0.5);
+      EXPECT_NEAR(t.distance(axis, x, y), t.distance(axis, x, -y), 0.5);
+    }
+  }
 }
 
 TEST(LocalizationSensor, TruePoseIsLikelierThanShiftedOnes) {
