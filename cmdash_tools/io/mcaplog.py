@@ -33,7 +33,9 @@ def _damage_errors() -> tuple:
     raises RuntimeError)."""
     from mcap.exceptions import McapError
 
-    errors: list = [McapError, ValueError, EOFError, OSError, OverflowError, MemoryError, RuntimeError]
+    # KeyError, IndexError: a damaged record naming a channel or schema id the summary does not hold.
+    errors: list = [McapError, ValueError, EOFError, OSError, OverflowError, MemoryError, RuntimeError, KeyError,
+                    IndexError]
     try:
         import zstandard
 
