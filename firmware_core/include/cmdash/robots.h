@@ -57,7 +57,11 @@ struct RobotClasses {
 struct RobotParams {
   int grid_step = 4;                  // px between grid samples, along and across the horizon
   int field_run = 4;                  // green-or-orange samples in a row that end an obstacle stretch
-  int boundary_run = 2;               // green samples in a row that start the field in a column
+  int boundary_run = 4;               // green samples in a row that start the field in a column: as
+                                      // many as end an obstacle stretch (field_run), so that the
+                                      // green speckle of a dark wall or hall past the carpet (a colour
+                                      // table's mixed pixels there) does not start the field above
+                                      // its real edge (issue 13; 2 before)
   int min_stretch = 2;                // samples: shorter obstacle stretches are dropped
   double occluder_lookup_mm = 90.0;   // how far (at the column's ground range) above a column's green
                                       // start robot colours mean an occluder's foot (its dark paw
@@ -85,7 +89,11 @@ struct RobotParams {
                                       // a shadow lies flat, so its top is near the ground
   double dip_samples = 1.5;           // a column's green start this far (grid samples) below the
                                       // field's convex boundary is hidden by something standing
-  double min_width_mm = 60.0;
+  // An ERS-7 not cut by the image's side is at least as wide as seen head-on (its legs' span, about
+  // 160 mm; uncut true boxes on the development sets: 1st percentile 184 mm); three quarters of that
+  // leaves room for a leg lost to segmentation. Narrower boxes are shadows' and the background's
+  // slivers at the field's edge (issue 13).
+  double min_width_mm = 120.0;
   double max_width_mm = 600.0;
   double min_height_mm = 60.0;
   double max_height_mm = 600.0;
