@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import sys
-
 import click
 
-from .common import emit, force_option, json_option, log, progress, run_command
+from .common import SEED, camera_seed_option, emit, force_option, json_option, log, progress, run_command
 from .groups import eval_, main, synth
 
 
-def _pose(value: str | None):
+def _pose(ctx, param, value: str | None):
+    """--start's x,y,theta (mm, mm, rad) as three finite numbers, or a usage error naming the option."""
     if value is None:
         return None
     try:
@@ -19,19 +18,25 @@ def _pose(value: str | None):
         p = []
     if len(p) != 3:
         raise click.BadParameter("give x,y,theta (mm, mm, rad)")
+    from ..errors import DataError
+    from ..io import schema as S
+
+    try:  # the pose of every file, checked by the one layer: finite, within 10 km
+        S.validate(p, S.POSE, None, "x,y,theta")  # "x,y,theta/0: nan is not a finite number"
+    except DataError as e:
+        raise click.BadParameter(str(e)) from None
     return p
 
 
 @synth.command("run")
 @click.argument("out", type=click.Path(file_okay=False))
 @click.option("--seconds", type=click.FloatRange(1.0, 3600.0), default=60.0, show_default=True, help="Length of the run (s).")
-@click.option("--seed", type=int, default=1, show_default=True, help="Seed of everything random in the run.")
+@click.option("--seed", type=SEED, default=1, show_default=True, help="Seed of everything random in the run but the camera.")
 @click.option("--kidnaps", type=click.IntRange(0, 100), default=0, show_default=True,
               help="Times the robot is picked up and put down elsewhere (odometry does not see it).")
 @click.option("--rate", type=click.Choice(["30", "15", "10", "6", "5"]), default="30", show_default=True,
               help="Frames per second rendered (the robot's walk is simulated at 30 Hz either way).")
-@click.option("--coefficients-seed", type=int, default=None,
-              help="Seed of the camera's distortion (default: --seed); the same value as a field set's = same camera.")
+@camera_seed_option
 @click.option("--supersample", type=click.Choice(["1", "3", "5"]), default="3", show_default=True,
               help="Rays per pixel side (antialiasing).")
 @force_option
@@ -44,7 +49,7 @@ def run_cmd(out, seconds, seed, kidnaps, rate, coefficients_seed, supersample, f
     from ..synth.run import render_run
 
     check_outputs(out, True, force)
-    bar = click.progressbar(length=int(seconds * int(rate)), label="rendering", file=sys.stderr)
+    bar = progress(None, "rendering", length=int(seconds * int(rate)))
     with bar:
         s = render_run(out, seconds, seed, kidnaps, float(rate), coefficients_seed, int(supersample), force,
                        on_frame=lambda k, n: bar.update(1))
@@ -57,7 +62,7 @@ def run_cmd(out, seconds, seed, kidnaps, rate, coefficients_seed, supersample, f
 @click.option("--tables", required=True, type=click.Path(file_okay=False), help="Bundle with the colour table.")
 @click.argument("run", type=click.Path())
 @click.option("-o", "out", required=True, type=click.Path(dir_okay=False), help="The pose estimates (cmdash-poses/1).")
-@click.option("--start", default=None, help="Initial field pose x,y,theta (mm, mm, rad); default: anywhere.")
+@click.option("--start", default=None, callback=_pose, help="Initial field pose x,y,theta (mm, mm, rad); default: anywhere.")
 @force_option
 @json_option
 @run_command
@@ -69,7 +74,7 @@ def localize_cmd(tables, run, out, start, force, as_json):
     from ..localize.run import localize_file
 
     check_output(out, force)
-    doc, s = localize_file(run, tables, start=_pose(start),
+    doc, s = localize_file(run, tables, start=start,
                            progress=lambda it: progress(it, "frames", length=len(it)))
     write_poses(out, doc)
     s["poses"] = str(out)

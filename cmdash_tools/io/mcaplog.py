@@ -15,6 +15,7 @@ from collections import OrderedDict
 from pathlib import Path
 
 from ..errors import DataError
+from . import schema as S
 
 PROFILE = "cmdash"
 LIBRARY = "cmdash-tools"
@@ -24,6 +25,24 @@ LOG_FORMAT = "cmdash-log/1"
 # Chunks of about this many bytes: a step reads and decompresses one or two of them (~10 frames of
 # two 208x160 PNGs each), small enough for a step well under 100 ms, big enough to compress well.
 CHUNK_SIZE = 256 * 1024
+
+
+def _damage_errors() -> tuple:
+    """What reading a damaged MCAP file raises besides McapError: bad lengths (ValueError, OverflowError,
+    MemoryError for a huge one, EOFError), and the chunk decompressors' errors (zstandard.ZstdError; lz4
+    raises RuntimeError)."""
+    from mcap.exceptions import McapError
+
+    # KeyError, IndexError: a damaged record naming a channel or schema id the summary does not hold.
+    errors: list = [McapError, ValueError, EOFError, OSError, OverflowError, MemoryError, RuntimeError, KeyError,
+                    IndexError]
+    try:
+        import zstandard
+
+        errors.append(zstandard.ZstdError)
+    except ImportError:
+        pass
+    return tuple(errors)
 
 
 def seconds_to_ns(t: float) -> int:
@@ -91,6 +110,38 @@ class LogWriter:
         self._w.finish()
 
 
+# The frame index and the log's own header (the validation layer, io/schema.py): log times in integer
+# ns, strictly increasing; the header an object of this format.
+FRAMES_SCHEMA = S.obj({"log_time_ns": {"type": "array", "items": S.number(0, 2**63 - 1, integer=True)}})
+META_SCHEMA = S.obj({"format": {"const": LOG_FORMAT}},
+                    {"run": {"type": "string"}, "frames": S.COUNT, "camera": S.nullable(S.CAMERA),
+                     "classes": S.array_of(S.NAME), "image_format": {"enum": ["jpeg", "png"]}})
+
+
+def _read_index(path: Path, meta: dict) -> tuple[list[int], dict]:
+    """The frame log times (ns) and the header from the two metadata records; DataError naming the
+    record, the key and the value."""
+    doc = {}
+    for record, key in ((FRAMES_METADATA, "log_time_ns"), (LOG_METADATA, "json")):
+        try:
+            doc[record] = json.loads(meta[record][key])
+        except KeyError:
+            raise DataError(path, f"{record} metadata: missing {key}") from None
+        except json.JSONDecodeError as e:
+            raise DataError(path, f"{record} metadata/{key}: not JSON ({e.msg})") from None
+    S.validate({"log_time_ns": doc[FRAMES_METADATA]}, FRAMES_SCHEMA, path, FRAMES_METADATA)
+    S.validate(doc[LOG_METADATA], META_SCHEMA, path, LOG_METADATA)
+    times = doc[FRAMES_METADATA]
+    if "frames" in doc[LOG_METADATA] and doc[LOG_METADATA]["frames"] != len(times):
+        raise DataError(path, f"{LOG_METADATA}/frames: {doc[LOG_METADATA]['frames']} frames, but the frame index "
+                              f"lists {len(times)} (an unfinished or damaged log)")
+    for k in range(1, len(times)):
+        if times[k] <= times[k - 1]:
+            raise DataError(path, f"{FRAMES_METADATA}/log_time_ns/{k}: {times[k]} is not after the previous "
+                                  f"frame's {times[k - 1]}")
+    return times, doc[LOG_METADATA]
+
+
 def _plain(o):
     """orjson's fallback: what it does not serialize natively (a non-contiguous array, a NumPy scalar)."""
     import numpy as np
@@ -121,7 +172,6 @@ class LogReader:
     """
 
     def __init__(self, path: str | Path, cache_frames: int = 64):
-        from mcap.exceptions import McapError
         from mcap.reader import make_reader
 
         self.path = Path(path)
@@ -137,21 +187,24 @@ class LogReader:
             if summary is None:
                 raise DataError(self.path, "has no MCAP summary (an unfinished log?)")
             meta = {m.name: m.metadata for m in self._r.iter_metadata()}
-        except (McapError, ValueError, EOFError, OSError) as e:
+        except _damage_errors() as e:
             self._f.close()
             raise DataError(self.path, f"not a readable MCAP log ({e})") from None
         if FRAMES_METADATA not in meta or LOG_METADATA not in meta:
             self._f.close()
             raise DataError(self.path, f"is an MCAP file but not a cmdash log (no {FRAMES_METADATA} metadata)")
         try:
-            self.times: list[int] = json.loads(meta[FRAMES_METADATA]["log_time_ns"])
-            self.meta: dict = json.loads(meta[LOG_METADATA]["json"])
-        except (KeyError, json.JSONDecodeError):
+            self.times, self.meta = _read_index(self.path, meta)
+        except DataError:
             self._f.close()
-            raise DataError(self.path, f"{FRAMES_METADATA} metadata is damaged") from None
-        self.topics = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
-        self.schemas = {summary.schemas[c.schema_id].name: json.loads(summary.schemas[c.schema_id].data)
-                        for c in summary.channels.values()}
+            raise
+        try:
+            self.topics = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+            self.schemas = {summary.schemas[c.schema_id].name: json.loads(summary.schemas[c.schema_id].data)
+                            for c in summary.channels.values()}
+        except (KeyError, ValueError) as e:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
+            self._f.close()
+            raise DataError(self.path, f"a channel's schema is damaged ({type(e).__name__})") from None
         self.message_counts = dict(summary.statistics.channel_message_counts) if summary.statistics else {}
         self.channel_topics = {cid: c.topic for cid, c in summary.channels.items()}
 
@@ -168,7 +221,8 @@ class LogReader:
         self.close()
 
     def frame(self, k: int) -> dict[str, dict]:
-        """Frame k's messages, topic -> decoded JSON (k from 0)."""
+        """Frame k's messages, topic -> decoded JSON (k from 0); DataError when the log's part that holds
+        them is damaged."""
         if not 0 <= k < len(self.times):
             raise IndexError(f"frame {k} outside 0..{len(self.times) - 1}")
         with self._lock:
@@ -177,8 +231,15 @@ class LogReader:
                 return self._cache[k]
             t = self.times[k]
             out = {}
-            for _, channel, message in self._r.iter_messages(starting_at=t, ending_before=t + 1, log_time_order=False):
-                out[channel.topic] = json.loads(message.data)
+            try:
+                items = list(self._r.iter_messages(starting_at=t, ending_before=t + 1, log_time_order=False))
+            except _damage_errors() as e:
+                raise DataError(self.path, f"frame {k}: its chunk is damaged ({e})") from None
+            for _, channel, message in items:
+                try:
+                    out[channel.topic] = json.loads(message.data)
+                except (json.JSONDecodeError, UnicodeDecodeError):
+                    raise DataError(self.path, f"frame {k} {channel.topic}: the message is not JSON") from None
             self._cache[k] = out
             while len(self._cache) > self._cache_frames:
                 self._cache.popitem(last=False)
