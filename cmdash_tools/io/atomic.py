@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -161,13 +162,23 @@ def read_input_text(path: str | Path, expected: str) -> str:
 def read_json(path: str | Path, expected_format: str | None = None) -> dict:
     """Read a JSON file; with `expected_format`, check its `format` string."""
     path = Path(path)
+    nonfinite: list = []
+
+    def number(text: str) -> float:
+        v = float(text)
+        if not math.isfinite(v):
+            nonfinite.append(text)
+        return v
+
     try:
-        obj = json.loads(read_input_text(path, "a JSON file"))
+        obj = json.loads(read_input_text(path, "a JSON file"), parse_float=number, parse_constant=number)
     except json.JSONDecodeError as e:
         raise DataError(path, f"not valid JSON ({e.msg} at line {e.lineno})") from None
     from .schema import find_nonfinite
 
-    bad = find_nonfinite(obj)
+    # Walking a large document costs as much as parsing it: the parser flags a non-finite number, and
+    # only then is the document walked for the key to name.
+    bad = find_nonfinite(obj) if nonfinite else None
     if bad is not None:
         # Python's json reads NaN, Infinity and 1e999 (as inf); none is JSON, and none is a usable value.
         raise DataError(path, f"{bad}: not a finite number")

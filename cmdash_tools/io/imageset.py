@@ -28,7 +28,7 @@ SERVES = {"field": ("field", "run")}
 # t and odometry) go in FRAME_KEYS.
 FRAME_KEYS = {"mask": S.nullable(S.NAME), "surface": S.nullable({"type": "string"}),
               "camera_pose": S.nullable(S.MATRIX4), "robot_pose": S.nullable(S.POSE),
-              "truth": S.nullable(S.ITEMS)}
+              "truth": S.nullable({"type": "object"})}   # validated per frame by check_items (S.ITEMS)
 
 
 def set_schema() -> dict:
