@@ -16,7 +16,8 @@ import math
 
 import numpy as np
 
-from .robots import _distance, box_iou, match_boxes, score_robots
+from .perframe import per_frame
+from .robots import IOU_THRESHOLD, NEAR_MM, _distance, box_iou, match_boxes, robots_frame_for, score_robots, sum_robots
 
 RANGE_BANDS = ((0.0, 1500.0), (1500.0, 3000.0))
 BODY_COLOURS = ("white", "black", "dark_grey", "silver")
@@ -30,41 +31,68 @@ def _ratio(a: int, b: int) -> float | None:
     return a / b if b else None
 
 
-def score_robots_by_body(pairs, near_mm: float = 1200.0, iou_threshold: float = 0.5) -> dict:
+def by_body_frame_for(truth, det, near_mm: float = NEAR_MM, iou_threshold: float = IOU_THRESHOLD) -> dict | None:
+    """One frame's part of score_robots_by_body: {body: (robots_frame_for record of that colour's robots
+    and the detections kept for them, unmatched detections within near_mm overlapping one of them)};
+    None when the truth has no "robots"."""
+    if truth is None or truth.get("robots") is None:
+        return None
+    out = {}
+    tr = list(truth["robots"])
+    dr = list((det or {}).get("robots") or [])
+    # Detections matched to robots of other colours are left out of a colour's figures.
+    m = match_boxes([t["bbox"] for t in tr], [d["bbox"] for d in dr], iou_threshold)
+    used = {j for _, j, _ in m}
+    for body in BODY_COLOURS:
+        mine = [t for t in tr if t.get("body", "white") == body]
+        other = {j for i, j, _ in m if tr[i].get("body", "white") != body}
+        keep = []
+        extra_fp = 0
+        for j, d in enumerate(dr):
+            if j in other:
+                continue
+            if j not in used:
+                # A false detection belongs to this colour only when it overlaps one of its robots.
+                if not any(box_iou(d["bbox"], t["bbox"]) > 0.1 for t in mine):
+                    continue
+                if _distance(d) <= near_mm:
+                    extra_fp += 1
+            keep.append(d)
+        out[body] = (robots_frame_for({"robots": mine}, {"robots": keep}, iou_threshold, near_mm), extra_fp)
+    return out
+
+
+@per_frame
+def by_body_frame(truth, det) -> dict | None:
+    return by_body_frame_for(truth, det)
+
+
+def score_robots_by_body(pairs, near_mm: float = NEAR_MM, iou_threshold: float = IOU_THRESHOLD) -> dict:
     """Robot figures within `near_mm` (and beyond) for each body colour of the truth (`body`; a
     truth without it counts as white). Recall, team accuracy and distance error are over that
     colour's robots; precision counts that colour's matches against them plus the unmatched
     detections that overlap one of its robots (IoU > 0.1: a box badly fitted or split). Returns
     {body: {"within": score_robots band, "beyond": ..., "precision_within": ..}}."""
+    if (near_mm, iou_threshold) == (NEAR_MM, IOU_THRESHOLD):
+        frames = [by_body_frame(truth, det) for truth, det in pairs]
+    else:
+        frames = [by_body_frame_for(truth, det, near_mm, iou_threshold) for truth, det in pairs]
+    frames = [f for f in frames if f is not None]
     out = {}
     for body in BODY_COLOURS:
-        sub = []
-        extra_fp = 0
-        for truth, det in pairs:
-            if truth is None or truth.get("robots") is None:
-                continue
-            tr = list(truth["robots"])
-            dr = list((det or {}).get("robots") or [])
-            mine = [t for t in tr if t.get("body", "white") == body]
-            # Detections matched to robots of other colours are left out of this colour's figures.
-            m = match_boxes([t["bbox"] for t in tr], [d["bbox"] for d in dr], iou_threshold)
-            used = {j for _, j, _ in m}
-            other = {j for i, j, _ in m if tr[i].get("body", "white") != body}
-            keep = []
-            for j, d in enumerate(dr):
-                if j in other:
-                    continue
-                if j not in used:
-                    # A false detection belongs to this colour only when it overlaps one of its robots.
-                    if not any(box_iou(d["bbox"], t["bbox"]) > 0.1 for t in mine):
-                        continue
-                    if _distance(d) <= near_mm:
-                        extra_fp += 1
-                keep.append(d)
-            sub.append(({"robots": mine}, {"robots": keep}))
-        s = score_robots(sub, iou_threshold, near_mm)
-        out[body] = {"within": s["within"], "beyond": s["beyond"], "overlapping_false_within": extra_fp}
+        fig = sum_robots([f[body][0] for f in frames], iou_threshold, near_mm)
+        out[body] = {"within": fig["within"], "beyond": fig["beyond"],
+                     "overlapping_false_within": sum(f[body][1] for f in frames)}
     return out
+
+
+@per_frame
+def false_robots_frame(truth, det, iou: float = 0.1) -> int | None:
+    """A frame's detected robots overlapping no true robot (IoU <= iou); None when not labelled."""
+    if truth is None or truth.get("robots") is None:
+        return None
+    tb = [t["bbox"] for t in truth["robots"]]
+    return sum(1 for d in (det or {}).get("robots") or [] if not any(box_iou(d["bbox"], b) > iou for b in tb))
 
 
 def false_robots(pairs, iou: float = 0.1) -> dict:
@@ -72,13 +100,11 @@ def false_robots(pairs, iou: float = 0.1) -> dict:
     background, people past the border. {"frames", "false", "per_50_frames"}."""
     frames = nfalse = 0
     for truth, det in pairs:
-        if truth is None or truth.get("robots") is None:
+        n = false_robots_frame(truth, det) if iou == 0.1 else false_robots_frame.__wrapped__(truth, det, iou)
+        if n is None:
             continue
         frames += 1
-        tb = [t["bbox"] for t in truth["robots"]]
-        for d in (det or {}).get("robots") or []:
-            if not any(box_iou(d["bbox"], b) > iou for b in tb):
-                nfalse += 1
+        nfalse += n
     return {"frames": frames, "false": nfalse, "per_50_frames": 50.0 * nfalse / frames if frames else None}
 
 
@@ -94,10 +120,7 @@ def recall_by_distance(pairs, kind: str, step_mm: float = 250.0, max_mm: float =
         if truth is None:
             continue
         if kind == "robots":
-            tr = truth.get("robots") or []
-            dr = (det or {}).get("robots") or []
-            got = {i for i, _, _ in match_boxes([t["bbox"] for t in tr], [d["bbox"] for d in dr])}
-            items = [(_distance(t), i in got) for i, t in enumerate(tr)]
+            items = robot_items(truth, det)
         else:
             items = score_frame(truth, det)
         for d, ok in items:
@@ -106,6 +129,15 @@ def recall_by_distance(pairs, kind: str, step_mm: float = 250.0, max_mm: float =
                 n[k] += 1
                 f[k] += int(ok)
     return {"edges_mm": edges.tolist(), "truth": n.tolist(), "found": f.tolist()}
+
+
+@per_frame
+def robot_items(truth: dict, det: dict) -> list:
+    """(distance mm, found) per true robot of a frame (for recall_by_distance)."""
+    tr = truth.get("robots") or []
+    dr = (det or {}).get("robots") or []
+    got = {i for i, _, _ in match_boxes([t["bbox"] for t in tr], [d["bbox"] for d in dr])}
+    return [(_distance(t), i in got) for i, t in enumerate(tr)]
 
 
 def by_factor(pairs, frames_factors: list[dict], factor: str, edges, scorer) -> dict:
@@ -133,11 +165,9 @@ def _corner_range(item: dict) -> float:
     return float(np.hypot(*item["robot"])) if "robot" in item else float("nan")
 
 
-def score_lines_bands(pairs, bands=RANGE_BANDS) -> dict:
-    """Lines and corners per range band. A true item belongs to the band of its range (a line's:
-    its nearest ground point); a detection to its match's band, an unmatched one to the band of its
-    own range. {band name: {"lines": {true, matched, detected, recall, precision}, "corners":
-    {..., type_accuracy}}}."""
+def bands_frame_for(truth: dict, det: dict, bands=RANGE_BANDS) -> dict:
+    """One frame's part of score_lines_bands: {band name: {"lines": [true, matched, detected],
+    "corners": [true, matched, detected, type right]}}."""
     from .vision import _line_counts, corner_counts, match_corners, match_lines
 
     acc = {band_name(*b): {"lines": [0, 0, 0], "corners": [0, 0, 0, 0]} for b in bands}
@@ -148,41 +178,59 @@ def score_lines_bands(pairs, bands=RANGE_BANDS) -> dict:
                 return band_name(*b)
         return None
 
+    det = det or {}
+    T = truth.get("lines")
+    if T is not None:
+        D = det.get("lines", [])
+        matches, used = match_lines(T, D)
+        for j, tl in enumerate(T):
+            k = name_of(_line_range(tl)) if _line_counts(tl) else None
+            if k:
+                acc[k]["lines"][0] += 1
+                if j in matches:
+                    acc[k]["lines"][1] += 1
+                    acc[k]["lines"][2] += 1
+        for i, dl in enumerate(D):
+            if i not in used and _line_counts(dl):
+                k = name_of(_line_range(dl))
+                if k:
+                    acc[k]["lines"][2] += 1
+    T = truth.get("corners")
+    if T is not None:
+        D = det.get("corners", [])
+        used_t, used_d = match_corners(T, D)
+        for j, tc in enumerate(T):
+            k = name_of(_corner_range(tc)) if corner_counts(tc) else None
+            if k:
+                acc[k]["corners"][0] += 1
+                if j in used_t:
+                    acc[k]["corners"][1] += 1
+                    acc[k]["corners"][2] += 1
+                    acc[k]["corners"][3] += int(D[used_t[j]]["type"] == tc["type"])
+        for i, dc in enumerate(D):
+            if i not in used_d and corner_counts(dc):
+                k = name_of(_corner_range(dc))
+                if k:
+                    acc[k]["corners"][2] += 1
+    return acc
+
+
+@per_frame
+def bands_frame(truth: dict, det: dict) -> dict:
+    return bands_frame_for(truth, det)
+
+
+def score_lines_bands(pairs, bands=RANGE_BANDS) -> dict:
+    """Lines and corners per range band. A true item belongs to the band of its range (a line's:
+    its nearest ground point); a detection to its match's band, an unmatched one to the band of its
+    own range. {band name: {"lines": {true, matched, detected, recall, precision}, "corners":
+    {..., type_accuracy}}}."""
+    acc = {band_name(*b): {"lines": [0, 0, 0], "corners": [0, 0, 0, 0]} for b in bands}
     for truth, det in pairs:
-        det = det or {}
-        T = truth.get("lines")
-        if T is not None:
-            D = det.get("lines", [])
-            matches, used = match_lines(T, D)
-            for j, tl in enumerate(T):
-                k = name_of(_line_range(tl)) if _line_counts(tl) else None
-                if k:
-                    acc[k]["lines"][0] += 1
-                    if j in matches:
-                        acc[k]["lines"][1] += 1
-                        acc[k]["lines"][2] += 1
-            for i, dl in enumerate(D):
-                if i not in used and _line_counts(dl):
-                    k = name_of(_line_range(dl))
-                    if k:
-                        acc[k]["lines"][2] += 1
-        T = truth.get("corners")
-        if T is not None:
-            D = det.get("corners", [])
-            used_t, used_d = match_corners(T, D)
-            for j, tc in enumerate(T):
-                k = name_of(_corner_range(tc)) if corner_counts(tc) else None
-                if k:
-                    acc[k]["corners"][0] += 1
-                    if j in used_t:
-                        acc[k]["corners"][1] += 1
-                        acc[k]["corners"][2] += 1
-                        acc[k]["corners"][3] += int(D[used_t[j]]["type"] == tc["type"])
-            for i, dc in enumerate(D):
-                if i not in used_d and corner_counts(dc):
-                    k = name_of(_corner_range(dc))
-                    if k:
-                        acc[k]["corners"][2] += 1
+        f = bands_frame(truth, det) if tuple(bands) == RANGE_BANDS else bands_frame_for(truth, det, bands)
+        for k, a in f.items():
+            for kind in ("lines", "corners"):
+                acc[k][kind] = [x + y for x, y in zip(acc[k][kind], a[kind])]
     out = {}
     for k, a in acc.items():
         ln, co = a["lines"], a["corners"]
@@ -193,6 +241,7 @@ def score_lines_bands(pairs, bands=RANGE_BANDS) -> dict:
     return out
 
 
+@per_frame
 def line_items(truth: dict, det: dict) -> list:
     """(range mm, found) per scored true line of a frame (for recall_by_distance)."""
     from .vision import _line_counts, match_lines
@@ -202,6 +251,7 @@ def line_items(truth: dict, det: dict) -> list:
     return [(_line_range(t), j in matches) for j, t in enumerate(T) if _line_counts(t)]
 
 
+@per_frame
 def corner_items(truth: dict, det: dict) -> list:
     from .vision import corner_counts, match_corners
 

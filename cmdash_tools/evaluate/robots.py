@@ -21,6 +21,12 @@ import math
 
 import numpy as np
 
+from .perframe import per_frame
+
+IOU_THRESHOLD = 0.5
+NEAR_MM = 1200.0
+ROBOT_BANDS = ("within", "beyond", "all", "untruncated_within")
+
 
 def box_iou(a, b) -> float:
     """IoU of two inclusive pixel boxes [u0, v0, u1, v1]."""
@@ -82,7 +88,71 @@ def _band_figures(acc: dict) -> dict:
     }
 
 
-def score_robots(pairs, iou_threshold: float = 0.5, near_mm: float = 1200.0) -> dict:
+def robots_frame_for(truth, det, iou_threshold: float = IOU_THRESHOLD, near_mm: float = NEAR_MM) -> dict | None:
+    """One frame's robot scoring: per band of score_robots, its counts and error values in truth order;
+    None when the truth has no "robots" (not labelled for them)."""
+    if truth is None or truth.get("robots") is None:
+        return None
+    bands = {k: {"tp": 0, "truth": 0, "fp": 0, "team_ok": 0, "rel": [], "abs": [], "iou": []} for k in ROBOT_BANDS}
+    tr = list(truth["robots"])
+    dr = list((det or {}).get("robots") or [])
+    matches = match_boxes([t["bbox"] for t in tr], [d["bbox"] for d in dr], iou_threshold)
+    matched_t = {i: (j, q) for i, j, q in matches}
+    matched_d = {j for _, j, _ in matches}
+    for i, t in enumerate(tr):
+        dt = _distance(t)
+        names = ["all", "within" if dt <= near_mm else "beyond"]
+        if dt <= near_mm and not t.get("truncated", False):
+            names.append("untruncated_within")
+        for name in names:
+            b = bands[name]
+            b["truth"] += 1
+            if i in matched_t:
+                j, q = matched_t[i]
+                d = dr[j]
+                b["tp"] += 1
+                b["team_ok"] += int(d.get("team") == t.get("team"))
+                dd = _distance(d)
+                if np.isfinite(dd) and np.isfinite(dt) and dt > 0:
+                    b["rel"].append(abs(dd - dt) / dt)
+                    b["abs"].append(abs(dd - dt))
+                b["iou"].append(q)
+    for j, d in enumerate(dr):
+        if j in matched_d:
+            continue
+        dd = _distance(d)
+        bands["all"]["fp"] += 1
+        near = not np.isfinite(dd) or dd <= near_mm
+        bands["within" if near else "beyond"]["fp"] += 1
+        if near:
+            bands["untruncated_within"]["fp"] += 1
+    return bands
+
+
+@per_frame
+def robots_frame(truth, det) -> dict | None:
+    """robots_frame_for at the default IoU threshold and band (perframe.py: computed in the workers)."""
+    return robots_frame_for(truth, det)
+
+
+def sum_robots(records, iou_threshold: float = IOU_THRESHOLD, near_mm: float = NEAR_MM) -> dict:
+    """score_robots's figures from the frames' records (robots_frame_for), in frame order."""
+    bands = {k: {"tp": 0, "truth": 0, "fp": 0, "team_ok": 0, "rel": [], "abs": [], "iou": []} for k in ROBOT_BANDS}
+    frames = 0
+    for r in records:
+        if r is None:
+            continue
+        frames += 1
+        for k, b in bands.items():
+            for key, v in r[k].items():
+                b[key] += v
+    out = {"frames": frames, "iou_threshold": iou_threshold, "near_mm": near_mm}
+    for k, acc in bands.items():
+        out[k] = _band_figures(acc)
+    return out
+
+
+def score_robots(pairs, iou_threshold: float = IOU_THRESHOLD, near_mm: float = NEAR_MM) -> dict:
     """Recall, precision, team accuracy and distance error of robot detections, per distance band.
 
     pairs: [(truth, detections), ...] per frame (dicts with a "robots" list). Returns
@@ -91,49 +161,11 @@ def score_robots(pairs, iou_threshold: float = 0.5, near_mm: float = 1200.0) -> 
     recall, precision, team_accuracy, distance_error_median_rel (fraction of the true distance),
     distance_error_median_mm, distance_error_p90_rel and iou_median (None where undefined).
     """
-    bands = {k: {"tp": 0, "truth": 0, "fp": 0, "team_ok": 0, "rel": [], "abs": [], "iou": []}
-             for k in ("within", "beyond", "all", "untruncated_within")}
-    frames = 0
-    for truth, det in pairs:
-        if truth is None or truth.get("robots") is None:
-            continue
-        frames += 1
-        tr = list(truth["robots"])
-        dr = list((det or {}).get("robots") or [])
-        matches = match_boxes([t["bbox"] for t in tr], [d["bbox"] for d in dr], iou_threshold)
-        matched_t = {i: (j, q) for i, j, q in matches}
-        matched_d = {j for _, j, _ in matches}
-        for i, t in enumerate(tr):
-            dt = _distance(t)
-            names = ["all", "within" if dt <= near_mm else "beyond"]
-            if dt <= near_mm and not t.get("truncated", False):
-                names.append("untruncated_within")
-            for name in names:
-                b = bands[name]
-                b["truth"] += 1
-                if i in matched_t:
-                    j, q = matched_t[i]
-                    d = dr[j]
-                    b["tp"] += 1
-                    b["team_ok"] += int(d.get("team") == t.get("team"))
-                    dd = _distance(d)
-                    if np.isfinite(dd) and np.isfinite(dt) and dt > 0:
-                        b["rel"].append(abs(dd - dt) / dt)
-                        b["abs"].append(abs(dd - dt))
-                    b["iou"].append(q)
-        for j, d in enumerate(dr):
-            if j in matched_d:
-                continue
-            dd = _distance(d)
-            bands["all"]["fp"] += 1
-            near = not np.isfinite(dd) or dd <= near_mm
-            bands["within" if near else "beyond"]["fp"] += 1
-            if near:
-                bands["untruncated_within"]["fp"] += 1
-    out = {"frames": frames, "iou_threshold": iou_threshold, "near_mm": near_mm}
-    for k, acc in bands.items():
-        out[k] = _band_figures(acc)
-    return out
+    if (iou_threshold, near_mm) == (IOU_THRESHOLD, NEAR_MM):
+        records = [robots_frame(truth, det) for truth, det in pairs]
+    else:
+        records = [robots_frame_for(truth, det, iou_threshold, near_mm) for truth, det in pairs]
+    return sum_robots(records, iou_threshold, near_mm)
 
 
 def score_ball(pairs, ball_near_mm: float = 2000.0) -> dict:

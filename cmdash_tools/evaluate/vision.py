@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .perframe import per_frame
+
 LINE_ANGLE_DEG = 5.0
 LINE_ENDPOINT_PX = 4.0
 LINE_OVERLAP = 0.5
@@ -169,41 +171,56 @@ def match_lines(T: list, D: list) -> tuple[dict, set]:
     return matches, used_d
 
 
+@per_frame
+def lines_frame(truth: dict, det: dict) -> dict | None:
+    """One frame's line scoring (perframe.py): its hits, misses and false positives and the error values
+    of its matches, in truth order; None when the truth has no "lines" (not labelled for them)."""
+    T = truth.get("lines")
+    if T is None:
+        return None
+    D = det.get("lines", [])
+    matches, used_d = match_lines(T, D)
+    r = {"tp": 0, "fp": 0, "fn": 0, "ends": [], "angles": [], "along": [], "robot_err": [], "robot_rel": []}
+    for j, tl in enumerate(T):
+        if not _line_counts(tl):
+            continue
+        if j in matches:
+            i, m = matches[j]
+            r["tp"] += 1
+            r["ends"].append(m["endpoint_px"])
+            r["angles"].append(m["angle_deg"])
+            ds, ts = _seg(D[i]), _seg(tl)
+            r["along"].append(_along_end_error(ds, ts))
+            if "robot" in D[i] and "robot" in tl:
+                e = float(_perp(_seg(D[i], "robot"), _seg(tl, "robot")).mean())
+                r["robot_err"].append(e)
+                r["robot_rel"].append(e / max(_range_of_segment(_seg(tl, "robot")), 1.0))
+        else:
+            r["fn"] += 1
+    for i, dl in enumerate(D):
+        if i not in used_d and _line_counts(dl):
+            r["fp"] += 1
+    return r
+
+
 def score_lines(pairs: list[tuple[dict, dict]]) -> dict:
     """Line figures over frames: pairs of (truth, detections) dicts, each with a "lines" list."""
     acc = _Acc()
     ends, along, angles, robot_err, robot_rel = [], [], [], [], []
-    per_frame = []
+    frames = []
     for truth, det in pairs:
-        T = truth.get("lines")
-        if T is None:
+        r = lines_frame(truth, det)
+        if r is None:
             continue
-        D = det.get("lines", [])
-        matches, used_d = match_lines(T, D)
-        tp = fp = fn = 0
-        for j, tl in enumerate(T):
-            if not _line_counts(tl):
-                continue
-            if j in matches:
-                i, m = matches[j]
-                tp += 1
-                ends.append(m["endpoint_px"])
-                angles.append(m["angle_deg"])
-                ds, ts = _seg(D[i]), _seg(tl)
-                along.append(_along_end_error(ds, ts))
-                if "robot" in D[i] and "robot" in tl:
-                    e = float(_perp(_seg(D[i], "robot"), _seg(tl, "robot")).mean())
-                    robot_err.append(e)
-                    robot_rel.append(e / max(_range_of_segment(_seg(tl, "robot")), 1.0))
-            else:
-                fn += 1
-        for i, dl in enumerate(D):
-            if i not in used_d and _line_counts(dl):
-                fp += 1
-        acc.tp += tp
-        acc.fp += fp
-        acc.fn += fn
-        per_frame.append({"tp": tp, "fp": fp, "fn": fn})
+        ends += r["ends"]
+        angles += r["angles"]
+        along += r["along"]
+        robot_err += r["robot_err"]
+        robot_rel += r["robot_rel"]
+        acc.tp += r["tp"]
+        acc.fp += r["fp"]
+        acc.fn += r["fn"]
+        frames.append({"tp": r["tp"], "fp": r["fp"], "fn": r["fn"]})
     return {
         "true": acc.tp + acc.fn, "detected": acc.tp + acc.fp, "matched": acc.tp,
         "precision": _ratio(acc.tp, acc.tp + acc.fp), "recall": _ratio(acc.tp, acc.tp + acc.fn),
@@ -211,7 +228,7 @@ def score_lines(pairs: list[tuple[dict, dict]]) -> dict:
         "orientation_error_deg": _mean(angles), "orientation_error_deg_p90": _pct(angles, 90),
         "end_along_error_px_median": _pct(along, 50),
         "robot_error_mm": _mean(robot_err), "robot_error_rel": _mean(robot_rel),
-        "per_frame": per_frame,
+        "per_frame": frames,
     }
 
 
@@ -244,6 +261,46 @@ def match_corners(T: list, D: list) -> tuple[dict, set]:
     return used_t, used_d
 
 
+@per_frame
+def corners_frame(truth: dict, det: dict) -> dict | None:
+    """One frame's corner scoring (perframe.py): counts, the (true type, detected type) of each match in
+    truth order, and the error values; None when the truth has no "corners"."""
+    T = truth.get("corners")
+    if T is None:
+        return None
+    D = det.get("corners", [])
+    used_t, used_d = match_corners(T, D)
+    r = {"tp": 0, "fp": 0, "fn": 0, "type_ok": 0, "types": [], "rel": [], "rel_all": [], "heading": [],
+         "abs_mm": []}
+    for j, tc in enumerate(T):
+        if not corner_counts(tc):
+            continue
+        if j not in used_t:
+            r["fn"] += 1
+            continue
+        dc = D[used_t[j]]
+        r["tp"] += 1
+        r["types"].append((tc["type"], dc["type"]))
+        if dc["type"] == tc["type"]:
+            r["type_ok"] += 1
+            if "heading" in dc and "heading" in tc:
+                h = _wrap(float(dc["heading"]) - float(tc["heading"]))
+                if tc["type"] == "X":  # an X's heading is a direction modulo pi
+                    h = (h + math.pi / 2) % math.pi - math.pi / 2
+                r["heading"].append(abs(math.degrees(h)))
+        if "robot" in dc:
+            rng = float(np.hypot(*tc["robot"]))
+            e = float(np.hypot(*(np.asarray(dc["robot"], float) - np.asarray(tc["robot"], float))))
+            r["rel_all"].append(e / max(rng, 1.0))
+            r["abs_mm"].append(e)
+            if rng <= CORNER_ROBOT_RANGE_MM:
+                r["rel"].append(e / max(rng, 1.0))
+    for i, dc in enumerate(D):
+        if i not in used_d and corner_counts(dc):
+            r["fp"] += 1
+    return r
+
+
 def score_corners(pairs: list[tuple[dict, dict]]) -> dict:
     """Corner figures over frames: pairs of (truth, detections) dicts, each with a "corners" list."""
     tp = fp = fn = 0
@@ -251,39 +308,20 @@ def score_corners(pairs: list[tuple[dict, dict]]) -> dict:
     rel, rel_all, heading, abs_mm = [], [], [], []
     confusion: dict[str, dict[str, int]] = {}
     for truth, det in pairs:
-        T = truth.get("corners")
-        if T is None:
+        r = corners_frame(truth, det)
+        if r is None:
             continue
-        D = det.get("corners", [])
-        counts = corner_counts
-        used_t, used_d = match_corners(T, D)
-        for j, tc in enumerate(T):
-            if not counts(tc):
-                continue
-            if j not in used_t:
-                fn += 1
-                continue
-            dc = D[used_t[j]]
-            tp += 1
-            row = confusion.setdefault(tc["type"], {})
-            row[dc["type"]] = row.get(dc["type"], 0) + 1
-            if dc["type"] == tc["type"]:
-                type_ok += 1
-                if "heading" in dc and "heading" in tc:
-                    h = _wrap(float(dc["heading"]) - float(tc["heading"]))
-                    if tc["type"] == "X":  # an X's heading is a direction modulo pi
-                        h = (h + math.pi / 2) % math.pi - math.pi / 2
-                    heading.append(abs(math.degrees(h)))
-            if "robot" in dc:
-                rng = float(np.hypot(*tc["robot"]))
-                e = float(np.hypot(*(np.asarray(dc["robot"], float) - np.asarray(tc["robot"], float))))
-                rel_all.append(e / max(rng, 1.0))
-                abs_mm.append(e)
-                if rng <= CORNER_ROBOT_RANGE_MM:
-                    rel.append(e / max(rng, 1.0))
-        for i, dc in enumerate(D):
-            if i not in used_d and counts(dc):
-                fp += 1
+        tp += r["tp"]
+        fp += r["fp"]
+        fn += r["fn"]
+        type_ok += r["type_ok"]
+        for true_type, det_type in r["types"]:
+            row = confusion.setdefault(true_type, {})
+            row[det_type] = row.get(det_type, 0) + 1
+        rel += r["rel"]
+        rel_all += r["rel_all"]
+        heading += r["heading"]
+        abs_mm += r["abs_mm"]
     return {
         "true": tp + fn, "detected": tp + fp, "matched": tp,
         "precision": _ratio(tp, tp + fp), "recall": _ratio(tp, tp + fn),
@@ -362,17 +400,25 @@ def lines_by_width(pairs: list[tuple[dict, dict]]) -> list[dict]:
     """Recall of the scored truth lines by their widest image width (truth's `width_px`, when given)."""
     rows = {b: [0, 0] for b in WIDTH_BANDS}
     for truth, det in pairs:
-        for tl in truth.get("lines") or []:
-            if not _line_counts(tl) or "width_px" not in tl:
-                continue
-            w = max(float(x) for x in tl["width_px"])
-            hit = any(line_match(dl, tl) is not None for dl in det.get("lines", []))
+        for w, hit in widths_frame(truth, det):
             for b in WIDTH_BANDS:
                 if b[0] <= w < b[1]:
                     rows[b][0] += 1
                     rows[b][1] += hit
     return [{"width_px": f"{lo:g}-{hi:g}" if hi != float("inf") else f">={lo:g}", "true": n,
              "recall": _ratio(k, n)} for (lo, hi), (n, k) in rows.items()]
+
+
+@per_frame
+def widths_frame(truth: dict, det: dict) -> list:
+    """(widest image width px, matched by any detection) of each scored truth line that gives `width_px`."""
+    out = []
+    for tl in truth.get("lines") or []:
+        if not _line_counts(tl) or "width_px" not in tl:
+            continue
+        w = max(float(x) for x in tl["width_px"])
+        out.append((w, any(line_match(dl, tl) is not None for dl in det.get("lines", []))))
+    return out
 
 
 def targets_report(figures: dict) -> dict:
@@ -481,11 +527,14 @@ def _eval_init(set_path, tables, masks, line_params, baselines, draw_ids):
 
 def _eval_work(state, i: int) -> tuple:
     """Frame i: (detections, line stage s, LSD baseline's detections or None, its s, the contours baseline's
-    robots or None, the overlay drawing or None, landmark stage s)."""
+    robots or None, the overlay drawing or None, landmark stage s, the scoring records of the frame's
+    detections, of its LSD baseline's and of its contours baseline's (perframe.py; None without them))."""
     import time
 
     from ..detect.frame import detect_lines, detect_robots, robot_boxes
     from ..detect.landmarks import detect_landmarks
+
+    from .perframe import frame_records
 
     imageset, src, line_params, baselines, draw_ids = state
     truth = imageset.frames[i].truth or {}
@@ -514,7 +563,8 @@ def _eval_work(state, i: int) -> tuple:
 
         robot_base = detect_robots_contours(cm, cam, src.classes)
     drawing = overlay(yuv, truth, det, base) if i in draw_ids else None
-    return det, dt, base, dt_base, robot_base, drawing, dt_landmarks
+    records = tuple(None if d is None else frame_records(truth, d) for d in (det, base, robot_base))
+    return det, dt, base, dt_base, robot_base, drawing, dt_landmarks, records
 
 
 def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselines: tuple = (), samples: int = 6,
@@ -535,6 +585,7 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
 
     from ..detect.frame import (DETECTIONS_FORMAT, FrameSource, _check_posed, detect_lines, detect_robots,
                                 robot_boxes, robots_available)
+    from . import perframe
     from .landmarks import landmark_targets, score_beacons, score_posts
     from ..errors import DataError
     from ..io.atomic import atomic_dir, write_json
@@ -584,9 +635,13 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
                              _eval_work, workers, dask)
         bar = progress(results) if progress else contextlib.nullcontext(results)
         with results, bar as frames_iter:
-            for i, (det, dt, base, dt_base, robot_base, drawing, dt_landmarks) in frames_iter:
+            for i, (det, dt, base, dt_base, robot_base, drawing, dt_landmarks, records) in frames_iter:
                 fr = imageset.frames[i]
                 truth = fr.truth or {}
+                # The frame was scored where it was detected: the figures below only add up its records.
+                for d, rec in zip((det, base, robot_base), records):
+                    if rec is not None:
+                        perframe.seed(truth, d, rec)
                 t_ours += dt
                 t_landmarks += dt_landmarks
                 pairs.append((truth, det))
@@ -657,6 +712,7 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
     figures["report"] = str(Path(out_dir) / "index.html")
     match_lines.cache_clear()   # the scoring is done: hold no frame's items past the command
     match_corners.cache_clear()
+    perframe.clear()
     return figures
 
 
