@@ -134,7 +134,9 @@ def _commands(data, out):
             "segment": (["segment", "--tables", t, s, "-o", out], None),
             "detect": (["detect", "--tables", t, s, "-o", out], None),
             "eval vision": (["eval", "vision", "--tables", t, s, "-o", out, "--samples", 2], "report.json"),
-            "synth field": (["synth", "field", out, "--frames", FRAMES, "--seed", 5, "--supersample", 1], None)}
+            "synth field": (["synth", "field", out, "--frames", FRAMES, "--seed", 5, "--supersample", 1], None),
+            "synth run": (["synth", "run", out, "--seconds", 1.4, "--rate", 5, "--seed", 5, "--kidnaps", 1,
+                           "--supersample", 1], None)}
 
 
 def _compare(a: Path, b: Path, skip_report: str | None):
@@ -149,7 +151,14 @@ def _compare(a: Path, b: Path, skip_report: str | None):
         assert ra == rb
 
 
-@pytest.mark.parametrize("name", ["correct", "segment", "detect", "eval vision", "synth field"])
+def _same_sidecars(outs):
+    # A rendered set's sidecar names the set, so compare it without that.
+    a, b = (json.loads(Path(str(o) + ".distortion.json").read_text()) for o in outs)
+    a.pop("set"), b.pop("set")
+    assert a == b
+
+
+@pytest.mark.parametrize("name", ["correct", "segment", "detect", "eval vision", "synth field", "synth run"])
 def test_one_and_two_workers_write_the_same_bytes(data, tmp_path, name):
     outs = []
     for w in (1, 2):
@@ -159,17 +168,19 @@ def test_one_and_two_workers_write_the_same_bytes(data, tmp_path, name):
         assert r.exit_code == 0, r.output
         outs.append(out)
     _compare(*outs, _commands(data, outs[0])[name][1])
-    if name == "synth field":    # the set itself is the data; its sidecar names the set, so compare without that
-        a, b = (json.loads(Path(str(o) + ".distortion.json").read_text()) for o in outs)
-        a.pop("set"), b.pop("set")
-        assert a == b
+    if name.startswith("synth"):
+        _same_sidecars(outs)
+    if name == "synth run":      # its motion is simulated once per worker, from the seed: the same run
+        frames = json.loads((outs[0] / "set.json").read_text())["frames"]
+        assert len(frames) == 7 and [f["t"] for f in frames] == pytest.approx([0.2 * k for k in range(7)])
 
 
-def test_bad_frame_in_a_large_set_under_two_workers(data, tmp_path):
+@pytest.mark.parametrize("name", ["segment", "eval vision"])
+def test_bad_frame_in_a_large_set_under_two_workers(data, tmp_path, name):
     root, s, t, _ = data
     big = _big_set(root, s, "big_bad", broken=BAD)
-    out = tmp_path / "seg"
-    r = run_cli(["segment", "--tables", t, big, "-o", out, "--workers", 2])
+    out = tmp_path / "out"
+    r = run_cli([*name.split(), "--tables", t, big, "-o", out, "--workers", 2])
     assert r.exit_code == 1
     lines = r.stderr.strip().splitlines()
     err = [ln for ln in lines if ln.startswith("error:")]
@@ -207,7 +218,7 @@ def cluster():
         yield c.scheduler_address
 
 
-@pytest.mark.parametrize("name", ["segment", "detect"])
+@pytest.mark.parametrize("name", ["segment", "detect", "eval vision", "synth run"])
 def test_dask_writes_the_same_bytes(data, cluster, tmp_path, name):
     outs = []
     for extra in (["--workers", 1], ["--dask", cluster]):
@@ -216,7 +227,9 @@ def test_dask_writes_the_same_bytes(data, cluster, tmp_path, name):
         r = run_cli([*args, *extra])
         assert r.exit_code == 0, r.output
         outs.append(out)
-    _compare(*outs, None)
+    _compare(*outs, _commands(data, outs[0])[name][1])
+    if name.startswith("synth"):
+        _same_sidecars(outs)
 
 
 def test_bad_frame_under_dask(data, cluster, tmp_path):
@@ -232,12 +245,15 @@ def test_bad_frame_under_dask(data, cluster, tmp_path):
 
 # --- Ctrl-C ------------------------------------------------------------------------------------------------------
 
-def test_ctrl_c_stops_every_worker_and_leaves_nothing(data, tmp_path):
+@pytest.mark.parametrize("name", ["eval vision", "synth run"])
+def test_ctrl_c_stops_every_worker_and_leaves_nothing(data, tmp_path, name):
     root, s, t, _ = data
-    big = _big_set(root, s, "big_good")
-    out = tmp_path / "ev"
-    cmd = [sys.executable, "-c", "from cmdash_tools.cli import main; main()", "eval", "vision", "--tables", str(t),
-           str(big), "-o", str(out), "--workers", "2"]
+    out = tmp_path / "out"
+    if name == "eval vision":
+        args = ["eval", "vision", "--tables", str(t), str(_big_set(root, s, "big_good")), "-o", str(out)]
+    else:   # long enough that it is still rendering when interrupted
+        args = ["synth", "run", str(out), "--seconds", "60", "--rate", "5", "--supersample", "1"]
+    cmd = [sys.executable, "-c", "from cmdash_tools.cli import main; main()", *args, "--workers", "2"]
     # SIGINT back to its default in the child, as in a terminal (a shell's background job would ignore it).
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import sys
-
 import click
 
-from .common import emit, force_option, json_option, log, progress, run_command
+from .common import emit, force_option, json_option, log, progress, run_command, workers_option
 from .groups import eval_, main, synth
 
 
@@ -34,20 +32,21 @@ def _pose(value: str | None):
               help="Seed of the camera's distortion (default: --seed); the same value as a field set's = same camera.")
 @click.option("--supersample", type=click.Choice(["1", "3", "5"]), default="3", show_default=True,
               help="Rays per pixel side (antialiasing).")
+@workers_option
 @force_option
 @json_option
 @run_command
-def run_cmd(out, seconds, seed, kidnaps, rate, coefficients_seed, supersample, force, as_json):
+def run_cmd(out, seconds, seed, kidnaps, rate, coefficients_seed, supersample, workers, dask, force, as_json):
     """Render a run into OUT: a robot walking and looking around the field, with its odometry and the truth
     (an image set of kind "run"), and the camera's distortion in OUT.distortion.json beside it."""
     from ..synth.field import check_outputs
-    from ..synth.run import render_run
+    from ..synth.run import frame_count, render_run
 
     check_outputs(out, True, force)
-    bar = click.progressbar(length=int(seconds * int(rate)), label="rendering", file=sys.stderr)
+    bar = progress(None, "rendering", length=frame_count(seconds, float(rate)))
     with bar:
         s = render_run(out, seconds, seed, kidnaps, float(rate), coefficients_seed, int(supersample), force,
-                       on_frame=lambda k, n: bar.update(1))
+                       on_frame=lambda k, n: bar.update(1), workers=workers, dask=dask)
     emit(s, as_json, [f"{s['run']}: {s['frames']} frames over {s['seconds']:g} s at {s['rate']:g} frames/s, "
                       f"{s['kidnaps']} kidnaps, {s['blocked_frames']} blocked frames ({s['render_seconds']} s)",
                       f"  distortion: {s['distortion']}"])

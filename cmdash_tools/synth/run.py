@@ -220,19 +220,13 @@ def _place_blocker(fld: Field, robot: SimRobot, others: _Others) -> int | None:
     return len(others.robots) - 1
 
 
-def render_run(out: str | Path, seconds: float, seed: int, kidnaps: int = 0, rate: float = 30.0,
-               coefficients_seed: int | None = None, supersample: int = 3, force: bool = False,
-               on_frame: Callable[[int, int], None] | None = None) -> dict:
-    """Render the run into the image set `out` (kind "run") and the camera's distortion sidecar beside it.
-    `on_frame(k, total)` is called after each frame. Returns the command's summary."""
-    out = Path(out)
-    side = check_outputs(out, True, force)
-    fld = load_field()
-    cam = load_camera()
-    frames = simulate_run(fld, seconds, seed, kidnaps, rate)
-    renderer = FieldRenderer(cam, supersample)
-    kseed = int(seed if coefficients_seed is None else coefficients_seed)
-    coeffs = camera_coefficients(kseed, cam.width, cam.height)
+def frame_count(seconds: float, rate: float = 30.0) -> int:
+    """How many frames simulate_run gives for a run of `seconds` at `rate` frames/s."""
+    return len(range(0, int(round(seconds * TICK_HZ)), max(1, int(round(TICK_HZ / rate)))))
+
+
+def _look(seed: int) -> tuple:
+    """The run's light, sensor noise (Y, U, V sigmas) and blur, drawn from its seed."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 18]))
     az, el = rng.uniform(-math.pi, math.pi), rng.uniform(math.radians(50), math.radians(85))
     light = Lighting(direction=np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]),
@@ -241,33 +235,70 @@ def render_run(out: str | Path, seconds: float, seed: int, kidnaps: int = 0, rat
                      texture_seed=int(rng.integers(1 << 30)))
     noise = ((1.5, 1.0, 1.0), (3.0, 2.0, 2.0), (5.0, 3.0, 3.0))[int(rng.integers(3))]
     blur = float(rng.uniform(0.45, 0.8))
+    return light, noise, blur
+
+
+def _render_init(seconds: float, seed: int, kidnaps: int, rate: float, supersample: int, kseed: int):
+    """A worker's state for `synth run` (cmdash_tools.parallel): the run's motion, simulated from its seed
+    (sequential, so every worker simulates it once rather than receiving it per chunk), and a renderer."""
+    fld = load_field()
+    cam = load_camera()
+    frames = simulate_run(fld, seconds, seed, kidnaps, rate)
+    coeffs = camera_coefficients(kseed, cam.width, cam.height)
+    return fld, cam, frames, FieldRenderer(cam, supersample), coeffs, _look(seed), int(seed)
+
+
+def _render_work(state, k: int) -> tuple:
+    """Frame k of the run: (YUV frame, mask, T_robot_camera, robot pose, truth, the frame's extra keys).
+    Its sensor noise comes from its own random stream, so it does not depend on who renders it."""
+    fld, cam, frames, renderer, coeffs, (light, noise, blur), seed = state
+    f = frames[k]
+    scene = Scene(fld, f.robots, f.ball, light)
+    rend = renderer.render(scene, field_from_robot(f.robot_pose) @ f.T_robot_camera)
+    frng = np.random.default_rng(np.random.SeedSequence([seed, 19, k]))
+    yuv = renderer.sensor(rend.true_yuv, frng, coeffs, blur, noise)
+    tr = FrameTruth(fld, scene, cam.with_pose(f.T_robot_camera), f.robot_pose).all(rend)
+    extra = {"t": f.t, "odometry": [float(v) for v in f.odometry], "events": f.events,
+             "synth": {"head": f.head, "robots": [{"pose": [r.x, r.y, r.theta], "team": r.team} for r in f.robots],
+                       "ball": None if f.ball is None else list(f.ball)}}
+    return yuv, rend.mask, f.T_robot_camera, [float(v) for v in f.robot_pose], tr, extra
+
+
+def render_run(out: str | Path, seconds: float, seed: int, kidnaps: int = 0, rate: float = 30.0,
+               coefficients_seed: int | None = None, supersample: int = 3, force: bool = False,
+               on_frame: Callable[[int, int], None] | None = None, workers: int | None = 1,
+               dask: str | None = None) -> dict:
+    """Render the run into the image set `out` (kind "run") and the camera's distortion sidecar beside it.
+    `on_frame(k, total)` is called after each frame. `workers` / `dask`: how the frames are rendered
+    (cmdash_tools.parallel); the motion is simulated from the seed and every frame's noise has its own
+    random stream, so the run does not depend on it. Returns the command's summary."""
+    from ..parallel import map_frames
+
+    out = Path(out)
+    side = check_outputs(out, True, force)
+    cam = load_camera()
+    kseed = int(seed if coefficients_seed is None else coefficients_seed)
+    coeffs = camera_coefficients(kseed, cam.width, cam.height)
+    n = frame_count(seconds, rate)
     meta = {"robot": {"team": "red", "player": 2}, "rate": TICK_HZ / max(1, int(round(TICK_HZ / rate))),
             "generator": {"tool": GENERATOR, "seed": int(seed), "seconds": float(seconds), "kidnaps": int(kidnaps),
                           "supersample": supersample, "distortion_camera": kseed}}
     counts = {"kidnapped": 0, "blocked_frames": 0, "lines": 0, "corners": 0, "goals": 0, "beacons": 0}
     t0 = time.perf_counter()
+    args = (float(seconds), int(seed), int(kidnaps), float(rate), int(supersample), kseed)
     with ImageSetWriter(out, kind="run", camera=cam.intrinsics_dict(), classes=CANONICAL_CLASSES, force=force,
-                        extra_meta=meta) as w:
-        for k, f in enumerate(frames):
-            scene = Scene(fld, f.robots, f.ball, light)
-            rend = renderer.render(scene, field_from_robot(f.robot_pose) @ f.T_robot_camera)
-            frng = np.random.default_rng(np.random.SeedSequence([int(seed), 19, k]))
-            yuv = renderer.sensor(rend.true_yuv, frng, coeffs, blur, noise)
-            tr = FrameTruth(fld, scene, cam.with_pose(f.T_robot_camera), f.robot_pose).all(rend)
-            extra = {"t": f.t, "odometry": [float(v) for v in f.odometry], "events": f.events,
-                     "synth": {"head": f.head, "robots": [{"pose": [r.x, r.y, r.theta], "team": r.team} for r in f.robots],
-                               "ball": None if f.ball is None else list(f.ball)}}
-            w.add(f"{k + 1:06d}", yuv, mask=rend.mask, camera_pose=f.T_robot_camera,
-                  robot_pose=[float(v) for v in f.robot_pose], truth=tr, extra=extra)
-            counts["kidnapped"] += "kidnapped" in f.events
-            counts["blocked_frames"] += "blocked" in f.events
+                        extra_meta=meta) as w, map_frames(n, _render_init, args, _render_work, workers, dask) as results:
+        for k, (yuv, mask, T, robot_pose, tr, extra) in results:
+            w.add(f"{k + 1:06d}", yuv, mask=mask, camera_pose=T, robot_pose=robot_pose, truth=tr, extra=extra)
+            counts["kidnapped"] += "kidnapped" in extra["events"]
+            counts["blocked_frames"] += "blocked" in extra["events"]
             for key in ("lines", "corners", "goals", "beacons"):
                 counts[key] += len(tr.get(key) or [])
             if on_frame is not None:
-                on_frame(k, len(frames))
+                on_frame(k, n)
     write_distortion(side, coeffs, force=True, set=str(out), seed=int(seed), coefficients_seed=kseed,
                      generator=GENERATOR)
     dt = time.perf_counter() - t0
-    return {"run": str(out), "frames": len(frames), "seconds": float(seconds), "rate": meta["rate"],
+    return {"run": str(out), "frames": n, "seconds": float(seconds), "rate": meta["rate"],
             "kidnaps": counts["kidnapped"], "blocked_frames": counts["blocked_frames"],
             "render_seconds": round(dt, 2), "distortion": str(side), "truth_counts": counts}
