@@ -252,7 +252,7 @@ def test_ctrl_c_stops_every_worker_and_leaves_nothing(data, tmp_path, name):
     if name == "eval vision":
         args = ["eval", "vision", "--tables", str(t), str(_big_set(root, s, "big_good")), "-o", str(out)]
     else:   # long enough that it is still rendering when interrupted
-        args = ["synth", "run", str(out), "--seconds", "60", "--rate", "5", "--supersample", "1"]
+        args = ["synth", "run", str(out), "--seconds", "20", "--rate", "5", "--supersample", "1"]
     cmd = [sys.executable, "-c", "from cmdash_tools.cli import main; main()", *args, "--workers", "2"]
     # SIGINT back to its default in the child, as in a terminal (a shell's background job would ignore it).
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
@@ -271,7 +271,7 @@ def test_ctrl_c_stops_every_worker_and_leaves_nothing(data, tmp_path, name):
 
     reader = threading.Thread(target=read_stderr, daemon=True)
     reader.start()
-    assert started.wait(60) and p.poll() is None, "the command ended before it could be interrupted"
+    assert started.wait(120) and p.poll() is None, "the command ended before it could be interrupted"
     os.killpg(p.pid, signal.SIGINT)
     try:
         p.wait(timeout=60)

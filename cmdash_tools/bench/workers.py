@@ -7,9 +7,12 @@ Renders `--unique` frames once (synth field, supersample 1), trains a colour tab
 builds a set of `--frames` frames out of hard links to them (the per-frame work is the same as on
 fresh frames; rendering 2,000 would take longer than the measurement). Then runs
 `evaluate_vision(..., workers=N)` end to end for each N, wall clock, and, in this process on a
-sample of frames, splits one frame's time into: PNG decoding, the core's segmentation, the core's
-detectors (robots, lines), and the JSON the command writes (per frame of detections.json). Not a
-`cmdash bench` suite: one measurement takes minutes, not the harness's fractions of a second.
+sample of frames, splits one frame's time into what runs in the core (segmentation, the detectors:
+robots, lines, landmarks) and what runs outside it: reading set.json (its share per frame: parsing
+and validating the frame's entry, done by the caller and by every worker), PNG decoding, scoring the
+frame against its truth (perframe.frame_records) and the JSON the command writes (per frame of
+detections.json). Not a `cmdash bench` suite: one measurement takes minutes, not the harness's
+fractions of a second. Run it under `taskset -c 0,1` to measure on two cores.
 """
 
 from __future__ import annotations
@@ -56,12 +59,16 @@ def split_frame_time(set_path: Path, tables: Path, sample: int = 50) -> dict:
     """Milliseconds per frame, in this process: PNG decoding, segmentation (core), detectors (core and
     their Python wrappers), JSON of the frame's detections."""
     from ..detect.frame import FrameSource, detect_lines, detect_robots, robot_boxes
+    from ..detect.landmarks import detect_landmarks
+    from ..evaluate.perframe import frame_records
     from ..io.imageset import load_imageset
 
+    t0 = time.perf_counter()
     s = load_imageset(set_path)
+    load = (time.perf_counter() - t0) / max(1, len(s))
     src = FrameSource(s, tables=tables)
     n = min(sample, len(s))
-    t = {"png_decode": 0.0, "segment": 0.0, "detect": 0.0, "json": 0.0}
+    t = {"png_decode": 0.0, "segment": 0.0, "detect": 0.0, "score": 0.0, "json": 0.0}
     for i in range(n):
         t0 = time.perf_counter()
         img = s.read_image(i)
@@ -73,14 +80,21 @@ def split_frame_time(set_path: Path, tables: Path, sample: int = 50) -> dict:
         rb = detect_robots(cm, cam, src.classes)
         det = detect_lines(cm, cam, src.classes, occluders=robot_boxes(rb), frame=img)
         det.update(rb)
+        det.update(detect_landmarks(cm, cam, src.classes))
         t3 = time.perf_counter()
-        json.dumps({"id": s.frames[i].id, "detections": det}, indent=1)
+        frame_records(s.frames[i].truth or {}, det)
         t4 = time.perf_counter()
+        json.dumps({"id": s.frames[i].id, "detections": det}, indent=1)
+        t5 = time.perf_counter()
         t["png_decode"] += t1 - t0
         t["segment"] += t2 - t1
         t["detect"] += t3 - t2
-        t["json"] += t4 - t3
-    return {k: round(1000 * v / n, 3) for k, v in t.items()} | {"frames": n}
+        t["score"] += t4 - t3
+        t["json"] += t5 - t4
+    return {k: round(1000 * v / n, 3) for k, v in t.items()} | {"load_set": round(1000 * load, 3), "frames": n}
+
+
+OUTSIDE_CORE = ("load_set", "png_decode", "score", "json")
 
 
 def run(frames: int, workers: list[int], unique: int, log=None) -> dict:
@@ -112,8 +126,9 @@ def run(frames: int, workers: list[int], unique: int, log=None) -> dict:
         log("splitting one frame's time ...")
         out["ms_per_frame"] = split_frame_time(big, tables)
         ms = out["ms_per_frame"]
-        out["outside_core_share"] = round((ms["png_decode"] + ms["json"]) /
-                                          max(1e-9, sum(ms[k] for k in ("png_decode", "segment", "detect", "json"))), 3)
+        outside = sum(ms[k] for k in OUTSIDE_CORE)
+        out["outside_core_ms_per_frame"] = round(outside, 3)
+        out["outside_core_share"] = round(outside / max(1e-9, outside + ms["segment"] + ms["detect"]), 3)
     return out
 
 
@@ -132,9 +147,10 @@ def main(argv=None) -> int:
     for r in res["runs"]:
         print(f"  {r['workers']} worker(s): {r['seconds']:.1f} s, {r['frames_per_s']:.1f} frames/s, x{r['speedup']:.2f}")
     ms = res["ms_per_frame"]
-    print(f"  one frame in one process: PNG decoding {ms['png_decode']:.2f} ms, segmentation {ms['segment']:.2f} ms, "
-          f"detectors {ms['detect']:.2f} ms, JSON {ms['json']:.2f} ms; outside the core (PNG + JSON) "
-          f"{100 * res['outside_core_share']:.0f} %")
+    print(f"  one frame in one process, in the core: segmentation {ms['segment']:.2f} ms, detectors {ms['detect']:.2f} ms")
+    print(f"  outside the core: set.json {ms['load_set']:.2f} ms, PNG decoding {ms['png_decode']:.2f} ms, "
+          f"scoring {ms['score']:.2f} ms, JSON {ms['json']:.2f} ms; {res['outside_core_ms_per_frame']:.2f} ms, "
+          f"{100 * res['outside_core_share']:.0f} % of the frame")
     print(f"  a worker process takes {res['worker_start_s']:.1f} s to start (spawn and imports) before its first frame")
     print(f"  detections byte-identical across the runs: {res['same_detections']}")
     return 0
