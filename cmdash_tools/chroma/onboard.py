@@ -102,7 +102,7 @@ def _inside(name: str | None) -> str | None:
 
 def _correct_init(tables: str, set_path: str):
     """A worker's state for `correct` (cmdash_tools.parallel): the set's index and the loaded correction."""
-    return load_imageset(set_path), load_correction(load_bundle(tables))
+    return load_imageset(set_path, validate=False), load_correction(load_bundle(tables))
 
 
 def _correct_work(state, i: int) -> np.ndarray:

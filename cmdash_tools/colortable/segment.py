@@ -54,7 +54,7 @@ def mask_preview(class_map, canonical: list[str], scale: int = 2):
 
 def _segment_init(bundle_path, set_path, use_correction, min_area, use_merge, noise_filter=None):
     """A worker's state for `segment` (cmdash_tools.parallel): the set's index, its own Segmenter."""
-    imageset = load_imageset(set_path)
+    imageset = load_imageset(set_path, validate=False)   # the caller validated it
     seg, info, _ = segmenter_for(bundle_path, imageset.width, imageset.height, use_correction, min_area,
                                  use_merge, frames_source=imageset.json_path, noise_filter=noise_filter)
     return imageset, seg, info

@@ -133,7 +133,7 @@ def _check_posed(imageset: ImageSet) -> None:
 
 def _detect_init(set_path, tables, masks, line_params):
     """A worker's state for `detect` (cmdash_tools.parallel): the set's index, its own FrameSource."""
-    imageset = load_imageset(set_path)
+    imageset = load_imageset(set_path, validate=False)   # the caller validated it
     return imageset, FrameSource(imageset, tables=tables, masks=masks), line_params
 
 

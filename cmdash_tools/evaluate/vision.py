@@ -521,7 +521,7 @@ def _eval_init(set_path, tables, masks, line_params, baselines, draw_ids):
     from ..detect.frame import FrameSource
     from ..io.imageset import load_imageset
 
-    imageset = load_imageset(set_path)
+    imageset = load_imageset(set_path, validate=False)   # the caller validated it
     return imageset, FrameSource(imageset, tables=tables, masks=masks), line_params, baselines, draw_ids
 
 

@@ -191,8 +191,12 @@ def _inside_set(name: str) -> bool:
     return bool(name) and not p.is_absolute() and ".." not in p.parts
 
 
-def load_imageset(path: str | Path) -> ImageSet:
-    """Read and validate set.json of the set at `path` (the folder, or set.json itself)."""
+def load_imageset(path: str | Path, validate: bool = True) -> ImageSet:
+    """Read and validate set.json of the set at `path` (the folder, or set.json itself).
+
+    validate=False skips the schema, the truth's items and the poses' rigidity (about half the time of
+    reading a large set): only for a worker re-reading a set its caller has just read and validated
+    (cmdash_tools.parallel: the caller's load is what reports a bad set.json)."""
     root = Path(path)
     if root.name == "set.json":
         root = root.parent
@@ -204,9 +208,9 @@ def load_imageset(path: str | Path) -> ImageSet:
     meta = read_json(jp, FORMAT)
     if meta.get("kind") not in KINDS:
         raise DataError(jp, f"unknown kind {meta.get('kind')!r}, expected one of {', '.join(KINDS)}")
-    S.validate(meta, set_schema(), jp)
-    cam = meta["camera"]
-    check_intrinsics(cam, jp)
+    if validate:
+        S.validate(meta, set_schema(), jp)
+        check_intrinsics(meta["camera"], jp)
     classes = meta.get("classes", CANONICAL_CLASSES)
     if not (isinstance(classes, list) and classes and all(isinstance(c, str) for c in classes)):
         raise DataError(jp, "classes must be a non-empty list of names")
@@ -235,9 +239,10 @@ def load_imageset(path: str | Path) -> ImageSet:
         pose = fr.get("camera_pose")
         if pose is not None:
             pose = np.asarray(pose, dtype=float)
-            check_rigid(pose, jp, f"frames/{k}/camera_pose")
+            if validate:
+                check_rigid(pose, jp, f"frames/{k}/camera_pose")
         rp = fr.get("robot_pose")
-        if fr.get("truth") is not None:
+        if validate and fr.get("truth") is not None:
             check_items(fr["truth"], jp, f"frames/{k}/truth")
         if fr.get("surface") is not None and not isinstance(fr["surface"], str):
             raise DataError(jp, f"frame {fr['id']}: surface must be a name (string)")
