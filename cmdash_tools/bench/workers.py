@@ -97,25 +97,41 @@ def split_frame_time(set_path: Path, tables: Path, sample: int = 50) -> dict:
 OUTSIDE_CORE = ("load_set", "png_decode", "score", "json")
 
 
-def run(frames: int, workers: list[int], unique: int, log=None) -> dict:
+def _cpu() -> tuple[float, float]:
+    """CPU seconds (user + system) of this process, and of its children that have ended (pool workers)."""
+    import resource
+
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime, kids.ru_utime + kids.ru_stime
+
+
+def run(frames: int, workers: list[int], unique: int, log=None, seed: int = 21) -> dict:
     from ..evaluate.vision import evaluate_vision
 
     log = log or (lambda m: None)
     with tempfile.TemporaryDirectory(prefix="cmdash-bench-workers.") as tmp:
         root = Path(tmp)
         log(f"building a {frames}-frame set from {unique} rendered frames ...")
-        big, tables = build_set(root, frames, unique)
-        out = {"frames": frames, "unique_frames": unique, "cores": os.cpu_count(), "runs": []}
+        big, tables = build_set(root, frames, unique, seed)
+        out = {"frames": frames, "unique_frames": unique, "seed": seed, "cores": os.cpu_count(), "runs": []}
         for w in workers:
             log(f"eval vision, {w} worker(s) ...")
+            c0 = _cpu()
             t0 = time.perf_counter()
             f = evaluate_vision(big, root / f"report{w}", tables=tables, samples=2, workers=w)
             dt = time.perf_counter() - t0
+            main_cpu, workers_cpu = (b - a for a, b in zip(c0, _cpu()))
             out["runs"].append({"workers": w, "seconds": round(dt, 2), "frames_per_s": round(frames / dt, 2),
-                                "line_stage_ms_per_frame": round(f["speed"]["line_stage_ms_per_frame"], 3)})
-        base = out["runs"][0]["seconds"]
+                                "line_stage_ms_per_frame": round(f["speed"]["line_stage_ms_per_frame"], 3),
+                                "main_cpu_s": round(main_cpu, 2), "workers_cpu_s": round(workers_cpu, 2)})
+        base = out["runs"][0]
         for r in out["runs"]:
-            r["speedup"] = round(base / r["seconds"], 3)
+            r["speedup"] = round(base["seconds"] / r["seconds"], 3)
+            # What the CPU time allows on r's workers' own idle cores: the caller's CPU is one process's, the
+            # rest is spread over the workers (a bound: it assumes the spread is perfect and nothing waits).
+            cpu = r["main_cpu_s"] + r["workers_cpu_s"]
+            ideal = max(r["main_cpu_s"], cpu / r["workers"])
+            r["idle_bound_speedup"] = round((base["main_cpu_s"] + base["workers_cpu_s"]) / max(ideal, 1e-9), 3)
         a = (root / f"report{workers[0]}" / "detections.json").read_bytes()
         out["same_detections"] = all((root / f"report{w}" / "detections.json").read_bytes() == a for w in workers)
         # What one worker process costs before its first frame: a fresh interpreter importing what it runs.
@@ -137,15 +153,19 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=2000)
     ap.add_argument("--unique", type=int, default=40, help="frames actually rendered (the set repeats them)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--seed", type=int, default=21, help="seed of the rendered frames")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    res = run(a.frames, a.workers, a.unique, log=lambda m: print(m, file=sys.stderr))
+    res = run(a.frames, a.workers, a.unique, log=lambda m: print(m, file=sys.stderr), seed=a.seed)
     if a.json:
         print(json.dumps(res))
         return 0
-    print(f"eval vision over {res['frames']} frames ({res['unique_frames']} distinct), {res['cores']} cores:")
+    print(f"eval vision over {res['frames']} frames ({res['unique_frames']} distinct, seed {res['seed']}), "
+          f"{res['cores']} cores:")
     for r in res["runs"]:
-        print(f"  {r['workers']} worker(s): {r['seconds']:.1f} s, {r['frames_per_s']:.1f} frames/s, x{r['speedup']:.2f}")
+        print(f"  {r['workers']} worker(s): {r['seconds']:.1f} s, {r['frames_per_s']:.1f} frames/s, x{r['speedup']:.2f}; "
+              f"CPU: caller {r['main_cpu_s']:.1f} s, workers {r['workers_cpu_s']:.1f} s; on idle cores at most "
+              f"x{r['idle_bound_speedup']:.2f}")
     ms = res["ms_per_frame"]
     print(f"  one frame in one process, in the core: segmentation {ms['segment']:.2f} ms, detectors {ms['detect']:.2f} ms")
     print(f"  outside the core: set.json {ms['load_set']:.2f} ms, PNG decoding {ms['png_decode']:.2f} ms, "
