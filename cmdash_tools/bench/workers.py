@@ -7,9 +7,12 @@ Renders `--unique` frames once (synth field, supersample 1), trains a colour tab
 builds a set of `--frames` frames out of hard links to them (the per-frame work is the same as on
 fresh frames; rendering 2,000 would take longer than the measurement). Then runs
 `evaluate_vision(..., workers=N)` end to end for each N, wall clock, and, in this process on a
-sample of frames, splits one frame's time into: PNG decoding, the core's segmentation, the core's
-detectors (robots, lines), and the JSON the command writes (per frame of detections.json). Not a
-`cmdash bench` suite: one measurement takes minutes, not the harness's fractions of a second.
+sample of frames, splits one frame's time into what runs in the core (segmentation, the detectors:
+robots, lines, landmarks) and what runs outside it: reading set.json (its share per frame: parsing
+and validating the frame's entry, done by the caller and by every worker), PNG decoding, scoring the
+frame against its truth (perframe.frame_records) and the JSON the command writes (per frame of
+detections.json). Not a `cmdash bench` suite: one measurement takes minutes, not the harness's
+fractions of a second. Run it under `taskset -c 0,1` to measure on two cores.
 """
 
 from __future__ import annotations
@@ -56,12 +59,16 @@ def split_frame_time(set_path: Path, tables: Path, sample: int = 50) -> dict:
     """Milliseconds per frame, in this process: PNG decoding, segmentation (core), detectors (core and
     their Python wrappers), JSON of the frame's detections."""
     from ..detect.frame import FrameSource, detect_lines, detect_robots, robot_boxes
+    from ..detect.landmarks import detect_landmarks
+    from ..evaluate.perframe import frame_records
     from ..io.imageset import load_imageset
 
+    t0 = time.perf_counter()
     s = load_imageset(set_path)
+    load = (time.perf_counter() - t0) / max(1, len(s))
     src = FrameSource(s, tables=tables)
     n = min(sample, len(s))
-    t = {"png_decode": 0.0, "segment": 0.0, "detect": 0.0, "json": 0.0}
+    t = {"png_decode": 0.0, "segment": 0.0, "detect": 0.0, "score": 0.0, "json": 0.0}
     for i in range(n):
         t0 = time.perf_counter()
         img = s.read_image(i)
@@ -73,35 +80,58 @@ def split_frame_time(set_path: Path, tables: Path, sample: int = 50) -> dict:
         rb = detect_robots(cm, cam, src.classes)
         det = detect_lines(cm, cam, src.classes, occluders=robot_boxes(rb), frame=img)
         det.update(rb)
+        det.update(detect_landmarks(cm, cam, src.classes))
         t3 = time.perf_counter()
-        json.dumps({"id": s.frames[i].id, "detections": det}, indent=1)
+        frame_records(s.frames[i].truth or {}, det)
         t4 = time.perf_counter()
+        json.dumps({"id": s.frames[i].id, "detections": det}, indent=1)
+        t5 = time.perf_counter()
         t["png_decode"] += t1 - t0
         t["segment"] += t2 - t1
         t["detect"] += t3 - t2
-        t["json"] += t4 - t3
-    return {k: round(1000 * v / n, 3) for k, v in t.items()} | {"frames": n}
+        t["score"] += t4 - t3
+        t["json"] += t5 - t4
+    return {k: round(1000 * v / n, 3) for k, v in t.items()} | {"load_set": round(1000 * load, 3), "frames": n}
 
 
-def run(frames: int, workers: list[int], unique: int, log=None) -> dict:
+OUTSIDE_CORE = ("load_set", "png_decode", "score", "json")
+
+
+def _cpu() -> tuple[float, float]:
+    """CPU seconds (user + system) of this process, and of its children that have ended (pool workers)."""
+    import resource
+
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime, kids.ru_utime + kids.ru_stime
+
+
+def run(frames: int, workers: list[int], unique: int, log=None, seed: int = 21) -> dict:
     from ..evaluate.vision import evaluate_vision
 
     log = log or (lambda m: None)
     with tempfile.TemporaryDirectory(prefix="cmdash-bench-workers.") as tmp:
         root = Path(tmp)
         log(f"building a {frames}-frame set from {unique} rendered frames ...")
-        big, tables = build_set(root, frames, unique)
-        out = {"frames": frames, "unique_frames": unique, "cores": os.cpu_count(), "runs": []}
+        big, tables = build_set(root, frames, unique, seed)
+        out = {"frames": frames, "unique_frames": unique, "seed": seed, "cores": os.cpu_count(), "runs": []}
         for w in workers:
             log(f"eval vision, {w} worker(s) ...")
+            c0 = _cpu()
             t0 = time.perf_counter()
             f = evaluate_vision(big, root / f"report{w}", tables=tables, samples=2, workers=w)
             dt = time.perf_counter() - t0
+            main_cpu, workers_cpu = (b - a for a, b in zip(c0, _cpu()))
             out["runs"].append({"workers": w, "seconds": round(dt, 2), "frames_per_s": round(frames / dt, 2),
-                                "line_stage_ms_per_frame": round(f["speed"]["line_stage_ms_per_frame"], 3)})
-        base = out["runs"][0]["seconds"]
+                                "line_stage_ms_per_frame": round(f["speed"]["line_stage_ms_per_frame"], 3),
+                                "main_cpu_s": round(main_cpu, 2), "workers_cpu_s": round(workers_cpu, 2)})
+        base = out["runs"][0]
         for r in out["runs"]:
-            r["speedup"] = round(base / r["seconds"], 3)
+            r["speedup"] = round(base["seconds"] / r["seconds"], 3)
+            # What the CPU time allows on r's workers' own idle cores: the caller's CPU is one process's, the
+            # rest is spread over the workers (a bound: it assumes the spread is perfect and nothing waits).
+            cpu = r["main_cpu_s"] + r["workers_cpu_s"]
+            ideal = max(r["main_cpu_s"], cpu / r["workers"])
+            r["idle_bound_speedup"] = round((base["main_cpu_s"] + base["workers_cpu_s"]) / max(ideal, 1e-9), 3)
         a = (root / f"report{workers[0]}" / "detections.json").read_bytes()
         out["same_detections"] = all((root / f"report{w}" / "detections.json").read_bytes() == a for w in workers)
         # What one worker process costs before its first frame: a fresh interpreter importing what it runs.
@@ -112,8 +142,9 @@ def run(frames: int, workers: list[int], unique: int, log=None) -> dict:
         log("splitting one frame's time ...")
         out["ms_per_frame"] = split_frame_time(big, tables)
         ms = out["ms_per_frame"]
-        out["outside_core_share"] = round((ms["png_decode"] + ms["json"]) /
-                                          max(1e-9, sum(ms[k] for k in ("png_decode", "segment", "detect", "json"))), 3)
+        outside = sum(ms[k] for k in OUTSIDE_CORE)
+        out["outside_core_ms_per_frame"] = round(outside, 3)
+        out["outside_core_share"] = round(outside / max(1e-9, outside + ms["segment"] + ms["detect"]), 3)
     return out
 
 
@@ -122,19 +153,24 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=2000)
     ap.add_argument("--unique", type=int, default=40, help="frames actually rendered (the set repeats them)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--seed", type=int, default=21, help="seed of the rendered frames")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    res = run(a.frames, a.workers, a.unique, log=lambda m: print(m, file=sys.stderr))
+    res = run(a.frames, a.workers, a.unique, log=lambda m: print(m, file=sys.stderr), seed=a.seed)
     if a.json:
         print(json.dumps(res))
         return 0
-    print(f"eval vision over {res['frames']} frames ({res['unique_frames']} distinct), {res['cores']} cores:")
+    print(f"eval vision over {res['frames']} frames ({res['unique_frames']} distinct, seed {res['seed']}), "
+          f"{res['cores']} cores:")
     for r in res["runs"]:
-        print(f"  {r['workers']} worker(s): {r['seconds']:.1f} s, {r['frames_per_s']:.1f} frames/s, x{r['speedup']:.2f}")
+        print(f"  {r['workers']} worker(s): {r['seconds']:.1f} s, {r['frames_per_s']:.1f} frames/s, x{r['speedup']:.2f}; "
+              f"CPU: caller {r['main_cpu_s']:.1f} s, workers {r['workers_cpu_s']:.1f} s; on idle cores at most "
+              f"x{r['idle_bound_speedup']:.2f}")
     ms = res["ms_per_frame"]
-    print(f"  one frame in one process: PNG decoding {ms['png_decode']:.2f} ms, segmentation {ms['segment']:.2f} ms, "
-          f"detectors {ms['detect']:.2f} ms, JSON {ms['json']:.2f} ms; outside the core (PNG + JSON) "
-          f"{100 * res['outside_core_share']:.0f} %")
+    print(f"  one frame in one process, in the core: segmentation {ms['segment']:.2f} ms, detectors {ms['detect']:.2f} ms")
+    print(f"  outside the core: set.json {ms['load_set']:.2f} ms, PNG decoding {ms['png_decode']:.2f} ms, "
+          f"scoring {ms['score']:.2f} ms, JSON {ms['json']:.2f} ms; {res['outside_core_ms_per_frame']:.2f} ms, "
+          f"{100 * res['outside_core_share']:.0f} % of the frame")
     print(f"  a worker process takes {res['worker_start_s']:.1f} s to start (spawn and imports) before its first frame")
     print(f"  detections byte-identical across the runs: {res['same_detections']}")
     return 0
