@@ -114,6 +114,21 @@ def _run_command(base: Path, target: str, data: bytes, args: list[str]) -> None:
             assert sorted(p.name for p in root.rglob("*")) == before  # nothing written
 
 
+def _set_json_reader(base: Path):
+    """A reader that puts the broken file in as set.json of a copy of `base`'s field set and loads it."""
+    from cmdash_tools.io.imageset import load_imageset
+
+    def read(p: Path):
+        d = p.parent / "set"
+        shutil.copytree(base / "field", d)
+        (d / "set.json").write_bytes(p.read_bytes())
+        try:
+            load_imageset(d)
+        except DataError as e:
+            raise DataError(p, str(e)) from None
+    return read
+
+
 def _run_reader(read, suffix: str, data: bytes) -> None:
     """A reader on its own: returns, or raises DataError whose message is one line naming the file."""
     with tempfile.TemporaryDirectory(prefix="cmdash-fuzz.") as tmp:
@@ -147,19 +162,8 @@ def test_fuzz_set_truth_through_eval(base, data):
     doc["frames"][0]["truth"] = {"lines": [{"image": [[1.0, 2.0], [50.0, 60.0]]}], "corners": [],
                                  "center_circle": None, "robots": [{"bbox": [1, 2, 30, 40], "team": "red"}],
                                  "ball": {"image": [5.0, 6.0], "radius_px": 4.0}}
-    from cmdash_tools.io.imageset import load_imageset
-
     broken = data.draw(broken_json(doc))
-
-    def read(p: Path):
-        d = p.parent / "set"
-        shutil.copytree(base / "field", d)
-        (d / "set.json").write_bytes(p.read_bytes())
-        try:
-            load_imageset(d)
-        except DataError as e:
-            raise DataError(p, str(e)) from None
-    _run_reader(read, ".json", broken)
+    _run_reader(_set_json_reader(base), ".json", broken)
 
 
 @BUDGET
@@ -398,8 +402,6 @@ def test_fuzz_log(later, data):
 @given(data=st.data())
 def test_fuzz_landmark_truth(base, data):
     """Goals and beacons in a frame's truth (the truth's extras included) through the set's reader."""
-    from cmdash_tools.io.imageset import load_imageset
-
     doc = _json(base / "field" / "set.json")
     doc["frames"][0]["truth"] = {
         "goals": [{"color": "yellow", "posts": [{"image": [20.0, 90.0], "robot": [2700.0, 300.0], "side": "left",
@@ -407,13 +409,4 @@ def test_fuzz_landmark_truth(base, data):
         "beacons": [{"bands": ["pink", "yellow"], "image": [150.0, 40.0], "robot": [1350.0, 1950.0],
                      "visible_fraction": 1.0, "band_pixels": [40, 38], "base_visible": 0.5, "field": [1350.0, 1950.0]}]}
     broken = data.draw(broken_json(doc))
-
-    def read(p: Path):
-        d = p.parent / "set"
-        shutil.copytree(base / "field", d)
-        (d / "set.json").write_bytes(p.read_bytes())
-        try:
-            load_imageset(d)
-        except DataError as e:
-            raise DataError(p, str(e)) from None
-    _run_reader(read, ".json", broken)
+    _run_reader(_set_json_reader(base), ".json", broken)
