@@ -21,7 +21,7 @@ TRUTH = {
     "robots": [{"bbox": [1, 2, 30, 40], "team": "red", "distance": 800.0, "robot": [800, 10]}],
     "ball": {"image": [5.0, 6.0], "radius_px": 3.5, "robot": None},
     "goals": [{"color": "yellow", "posts": [{"image": [3, 4], "robot": [2500.0, 300.0]}]}],
-    "beacons": [{"bands": ["pink", "cyan"], "image": [50, 60], "robot": None}],
+    "beacons": [{"bands": ["pink", "skyblue"], "image": [50, 60], "robot": None}],
 }
 SET = {"format": "cmdash-imageset/1", "kind": "field",
        "camera": {"width": 208, "height": 160, "fx": 200.0, "fy": 200.0, "cx": 104.0, "cy": 80.0},
