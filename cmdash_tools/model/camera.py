@@ -135,12 +135,19 @@ def check_intrinsics(d: dict, source: str | Path | None) -> None:
             raise DataError(source, f"camera/{c}: {d[c]!r} lies outside the {d[size]}-pixel image")
 
 
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_EYE3 = np.eye(3)
+
+
 def check_rigid(T: np.ndarray, source: str | Path | None, key: str) -> None:
     """A 4x4 pose T_a_b must be a rigid transform: orthonormal rotation with determinant +1 (to 1e-3,
     the rounding of a hand-written or 6-digit matrix) and a last row of [0, 0, 0, 1]."""
     R = T[:3, :3]
-    if (not np.allclose(T[3], [0, 0, 0, 1], atol=1e-9) or not np.allclose(R @ R.T, np.eye(3), atol=1e-3)
-            or np.linalg.det(R) < 0):
+    # np.allclose's rule (|a - b| <= atol + 1e-5 |b|) written out: allclose costs ~150 us a call in
+    # Python overhead, and every frame of a set has a pose (a NaN fails every comparison: refused).
+    last_ok = np.all(np.abs(T[3] - _LAST_ROW) <= 1e-9 + 1e-5 * _LAST_ROW)
+    orthonormal = np.all(np.abs(R @ R.T - _EYE3) <= 1e-3 + 1e-5 * _EYE3)
+    if not (last_ok and orthonormal) or np.linalg.det(R) < 0:
         raise DataError(source, f"{key}: not a rigid transform (rotation part not orthonormal, or last row "
                                 f"not [0, 0, 0, 1])")
 
