@@ -173,19 +173,9 @@ def _bound(parts) -> tuple[np.ndarray, float]:
 def _cylinder(o, D, idx, pos, R: float, z0: float, z1: float):
     """t and unit normals of rays idx hitting the vertical cylinder of radius R about (pos) between
     heights z0 and z1 (field mm); t = inf for misses."""
-    dx, dy = D[idx, 0], D[idx, 1]
-    ox, oy = o[0] - pos[0], o[1] - pos[1]
-    a = dx * dx + dy * dy
-    b = 2 * (ox * dx + oy * dy)
-    c = ox * ox + oy * oy - R * R
-    disc = b * b - 4 * a * c
-    ok = (disc >= 0) & (a > 1e-12)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = (-b - np.sqrt(np.where(ok, disc, 0.0))) / (2 * a)
-    z = o[2] + t * D[idx, 2]
-    ok &= (t > 1e-9) & (z >= z0) & (z <= z1)
-    t = np.where(ok, t, np.inf)
-    nx, ny = np.nan_to_num((ox + t * dx) / R), np.nan_to_num((oy + t * dy) / R)
+    t, _, z = _ray_cylinder(o, D[idx], pos, R, z0, z1)
+    nx = np.nan_to_num((o[0] - pos[0] + t * D[idx, 0]) / R)
+    ny = np.nan_to_num((o[1] - pos[1] + t * D[idx, 1]) / R)
     return t, np.column_stack([nx, ny, np.zeros(len(idx))]), z
 
 
@@ -228,23 +218,30 @@ def _value_noise(x: np.ndarray, y: np.ndarray, seed: int) -> np.ndarray:
     return (a + (b - a) * fx) * (1 - fy) + (c + (d - c) * fx) * fy
 
 
-def beacon_hit(o: np.ndarray, D: np.ndarray, pos, radius: float, height: float):
-    """Where rays o + t D (o (3,), D (N, 3), one frame, mm) first meet a beacon: a vertical cylinder
-    of `radius` about the axis through pos (x, y), from the ground to `height`. Returns (t, ok, z) per
-    ray: t the ray parameter of the hit (inf where it misses), ok whether it hits, z the height of the
-    hit (mm; meaningful where ok). The renderer and the truth (landmark_truth.py) both use it."""
+def _ray_cylinder(o: np.ndarray, D: np.ndarray, pos, R: float, z0: float, z1: float):
+    """Where rays o + t D (o (3,), D (N, 3), field mm) first meet the vertical cylinder of radius R
+    about the axis through pos (x, y) between heights z0 and z1: (t, ok, z) per ray, t = inf where
+    it misses, z the hit's height (meaningful where ok)."""
     dx, dy = D[:, 0], D[:, 1]
     ox, oy = o[0] - pos[0], o[1] - pos[1]
     a = dx * dx + dy * dy
     b = 2 * (ox * dx + oy * dy)
-    c = ox * ox + oy * oy - radius * radius
+    c = ox * ox + oy * oy - R * R
     disc = b * b - 4 * a * c
     ok = (disc >= 0) & (a > 1e-12)
     with np.errstate(invalid="ignore", divide="ignore"):
         t = (-b - np.sqrt(np.where(ok, disc, 0.0))) / (2 * a)
     z = o[2] + t * D[:, 2]
-    ok &= (t > 1e-9) & (z >= 0) & (z <= height)
+    ok &= (t > 1e-9) & (z >= z0) & (z <= z1)
     return np.where(ok, t, np.inf), ok, z
+
+
+def beacon_hit(o: np.ndarray, D: np.ndarray, pos, radius: float, height: float):
+    """Where rays o + t D (o (3,), D (N, 3), one frame, mm) first meet a beacon: a vertical cylinder
+    of `radius` about the axis through pos (x, y), from the ground to `height`. Returns (t, ok, z) per
+    ray: t the ray parameter of the hit (inf where it misses), ok whether it hits, z the height of the
+    hit (mm; meaningful where ok). The renderer and the truth (landmark_truth.py) both use it."""
+    return _ray_cylinder(o, D, pos, radius, 0, height)
 
 
 def beacon_part(fld: Field, z: np.ndarray) -> np.ndarray:
