@@ -122,21 +122,10 @@ def write_text(path: str | Path, text: str) -> None:
 
 
 def write_json(path: str | Path, obj) -> None:
-    write_text(path, json.dumps(obj, indent=1, default=_json_default) + "\n")
+    """obj as `json.dumps(obj, indent=1)` + a newline, atomically (jsontext.py: the same bytes, by C code)."""
+    from .jsontext import dumps
 
-
-def _json_default(o):
-    import numpy as np
-
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating,)):
-        return float(o)
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+    write_bytes(path, dumps(obj))
 
 
 def read_input(path: str | Path, expected: str, missing: str = "no such file") -> bytes:
