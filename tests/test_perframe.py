@@ -108,3 +108,23 @@ def test_non_default_parameters_are_computed_not_seeded(iou):
     a = score_robots(pairs, iou_threshold=iou)
     perframe.clear()
     assert a == score_robots(pairs, iou_threshold=iou) and a["iou_threshold"] == iou
+
+
+@pytest.mark.parametrize("have_robots", [True, False])
+def test_factor_figures_from_counts_are_by_factor_with_the_summary(have_robots):
+    # factor_figures sums one row of counts per frame; by_factor runs _summary on each bin's frames.
+    from cmdash_tools.evaluate.bands import FACTOR_BINS, _summary, by_factor
+
+    rng = np.random.default_rng(11)
+    frames = [_frame(rng, k) for k in range(80)]
+    pairs = [(t, d) for t, d, _ in frames]
+    factors = [f for _, _, f in frames]
+    factors[3] = None                       # a frame the renderer did not vary
+    factors[4] = {"gain": 0.7}              # and one without "people"
+    perframe.clear()
+    want = {name: by_factor(pairs, factors, name, edges, lambda p: _summary(p, have_robots))
+            for name, edges in FACTOR_BINS.items()}
+    got = factor_figures(pairs, factors, have_robots)
+    perframe.clear()
+    assert json.dumps(got) == json.dumps(want)
+    assert any(b["figures"] for b in got["people"]["bins"])

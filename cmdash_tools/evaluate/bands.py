@@ -12,6 +12,7 @@ of docs/formats.md); distances are ground distances in the robot frame, mm.
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -113,9 +114,9 @@ def recall_by_distance(pairs, kind: str, step_mm: float = 250.0, max_mm: float =
     """Recall of `kind` (robots: box IoU >= 0.5) in distance bins of `step_mm`: {"edges_mm",
     "truth", "found"}. For lines and corners `score_frame(truth, det)` returns
     [(distance_mm, found bool), ...] per truth item."""
-    edges = np.arange(0.0, max_mm + step_mm, step_mm)
-    n = np.zeros(len(edges) - 1, int)
-    f = np.zeros(len(edges) - 1, int)
+    edges = np.arange(0.0, max_mm + step_mm, step_mm).tolist()
+    n = [0] * (len(edges) - 1)
+    f = [0] * (len(edges) - 1)
     for truth, det in pairs:
         if truth is None:
             continue
@@ -124,11 +125,12 @@ def recall_by_distance(pairs, kind: str, step_mm: float = 250.0, max_mm: float =
         else:
             items = score_frame(truth, det)
         for d, ok in items:
-            k = int(np.searchsorted(edges, d, side="right")) - 1
+            # np.searchsorted(edges, d, side="right") - 1 without a NumPy call per item (NaN: past the end)
+            k = bisect.bisect_right(edges, d) - 1
             if 0 <= k < len(n):
                 n[k] += 1
                 f[k] += int(ok)
-    return {"edges_mm": edges.tolist(), "truth": n.tolist(), "found": f.tolist()}
+    return {"edges_mm": edges, "truth": n, "found": f}
 
 
 @per_frame
@@ -336,9 +338,56 @@ def _summary(pairs, have_robots: bool) -> dict:
 
 
 def factor_figures(pairs, factors: list, have_robots: bool = True) -> dict:
-    """The summary figures split by each variation factor of FACTOR_BINS."""
-    return {name: by_factor(pairs, factors, name, edges, lambda p: _summary(p, have_robots))
-            for name, edges in FACTOR_BINS.items()}
+    """The summary figures (_summary's) split by each variation factor of FACTOR_BINS: by_factor with
+    _summary as the scorer, from one row of counts per frame (_summary_counts, from the frame's records)
+    summed over each bin's frames. The counts are integers, so the figures are those of by_factor."""
+    width = len(_COUNT_COLUMNS) if have_robots else _LINE_COLUMNS
+    counts = np.array([_summary_counts(t, d, have_robots) for t, d in pairs], dtype=np.int64).reshape(-1, width)
+    out = {}
+    for name, edges in FACTOR_BINS.items():
+        v = np.array([float(fa[name]) if fa is not None and name in fa else math.nan for fa in factors], float)
+        bins = []
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            sel = (lo <= v) & (v < hi)          # a frame without the factor (NaN) is in no bin
+            n = int(sel.sum())
+            total = [int(x) for x in counts[sel].sum(axis=0)]
+            bins.append({"range": [lo, hi], "frames": n, "figures": _summary_of(total, have_robots) if n else None})
+        out[name] = {"factor": name, "bins": bins}
+    return out
+
+
+# One frame's row of counts for _summary (factor_figures): the lines and corners of each range band,
+# then the robots within NEAR_MM and the false robots.
+_COUNT_COLUMNS = ("near_lines_true", "near_lines_matched", "near_lines_detected", "far_lines_true",
+                  "far_lines_matched", "far_lines_detected", "near_corners_true", "near_corners_matched",
+                  "far_corners_true", "far_corners_matched",
+                  "robots_truth_within", "robots_tp_within", "robots_fp_within", "robots_labelled", "false_robots")
+_LINE_COLUMNS = 10
+
+
+def _summary_counts(truth, det, have_robots: bool) -> tuple:
+    b = bands_frame(truth, det)
+    near, far = b[band_name(*RANGE_BANDS[0])], b[band_name(*RANGE_BANDS[1])]
+    row = (*near["lines"], *far["lines"], *near["corners"][:2], *far["corners"][:2])
+    if not have_robots:
+        return row
+    from .robots import robots_frame
+
+    r = robots_frame(truth, det)
+    w = r["within"] if r is not None else {"truth": 0, "tp": 0, "fp": 0}
+    nf = false_robots_frame(truth, det)
+    return row + (w["truth"], w["tp"], w["fp"], int(nf is not None), nf or 0)
+
+
+def _summary_of(c: list, have_robots: bool) -> dict:
+    """_summary's figures from the sum of the frames' _summary_counts rows."""
+    out = {"lines_recall_near": _ratio(c[1], c[0]), "lines_recall_far": _ratio(c[4], c[3]),
+           "lines_precision": _ratio(c[1] + c[4], c[2] + c[5]),
+           "corners_recall_near": _ratio(c[7], c[6]), "corners_recall_far": _ratio(c[9], c[8])}
+    if have_robots:
+        out.update({"robots_recall_within": _ratio(c[11], c[10]), "robots_precision_within": _ratio(c[11], c[11] + c[12]),
+                    "false_robots_per_50": 50.0 * c[14] / c[13] if c[13] else None})
+    return out
 
 
 def _f(v) -> str:
