@@ -25,6 +25,10 @@ output is never renamed into place, so nothing is written. Ctrl-C: workers ignor
 gets KeyboardInterrupt, terminates every worker process (or cancels every Dask task), and the
 caller's temporary output is removed on the way out.
 
+Starting early: `map_frames(None, init, None, work, workers=N).start()` starts the N worker processes
+(each imports init's and work's modules) before the caller has read its inputs; `.given(n, args)` then
+names the frames and init's args, and iterating runs them. The caller's reading overlaps the pool's start.
+
 `workers=1` (and no `dask`) runs everything in the calling process, with the same functions.
 Worker processes are started with "spawn" (no fork of a parent that may hold OpenCV's or the core's
 threads); each imports cmdash_tools once, so a pool costs about a second to start.
@@ -88,6 +92,16 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _worker_start(modules: tuple) -> None:
+    """A worker process's first steps: SIGINT ignored, then the modules of `init` and `work` imported
+    (the second or so a spawned interpreter needs before its first frame, while the caller reads its inputs)."""
+    import importlib
+
+    _ignore_sigint()
+    for m in modules:
+        importlib.import_module(m)
+
+
 def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
@@ -101,10 +115,10 @@ def _run_chunk_packed(job):
 class FrameResults:
     """(i, result) for every frame in order; a context manager that stops every worker on exit."""
 
-    def __init__(self, n: int, init: Callable, args: tuple, work: Callable, workers: int | None = None,
+    def __init__(self, n: int | None, init: Callable, args: tuple | None, work: Callable, workers: int | None = None,
                  dask: str | None = None):
-        self.n = int(n)
-        self.init, self.args, self.work = init, tuple(args), work
+        self.n = None if n is None else int(n)
+        self.init, self.args, self.work = init, None if args is None else tuple(args), work
         self.dask = dask
         self.explicit = workers is not None
         self.workers = default_workers() if workers is None else int(workers)
@@ -125,7 +139,37 @@ class FrameResults:
             raise TypeError(f"init, args and work must be picklable top-level objects: {e}") from None
 
     def __len__(self) -> int:
-        return self.n
+        return self.n or 0
+
+    def start(self) -> "FrameResults":
+        """Start the workers now (before the frames and args are known: see `given`), so that their
+        interpreters start and import while the caller reads its inputs. Processes start only when their
+        number does not depend on the frames' (--workers N, N > 1); a Dask client connects."""
+        if self.dask is not None:
+            if self._client is None:
+                self._client = connect(self.dask)
+        elif self.explicit and self.workers > 1 and self._pool is None:
+            self._pool = self._new_pool(self.workers if self.n is None else self._parts())
+        return self
+
+    def given(self, n: int, args: tuple) -> "FrameResults":
+        """The frame count and init's args, when they were not known at construction (start first)."""
+        self.n, self.args = int(n), tuple(args)
+        self._check_picklable()
+        return self
+
+    def _new_pool(self, parts: int):
+        import multiprocessing as mp
+
+        # The workers start with SIGINT ignored (a disposition survives exec), so a Ctrl-C while they import
+        # gives no tracebacks from them: only this process acts on it, by terminating the pool.
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+        try:
+            modules = tuple(dict.fromkeys((self.init.__module__, self.work.__module__)))
+            return mp.get_context("spawn").Pool(parts, initializer=_worker_start, initargs=(modules,))
+        finally:
+            if old is not None:
+                signal.signal(signal.SIGINT, old)
 
     @property
     def mode(self) -> str:
@@ -142,6 +186,8 @@ class FrameResults:
         return max(1, min(self.workers, self.n // MIN_FRAMES_PER_WORKER))
 
     def __iter__(self) -> Iterator[tuple[int, Any]]:
+        if self.n is None or self.args is None:
+            raise TypeError("the frame count and args are not given yet (FrameResults.given)")
         if self.n == 0:
             return iter(())
         if self.dask is not None:
@@ -156,24 +202,18 @@ class FrameResults:
             yield i, self.work(st, i)
 
     def _iter_pool(self):
-        import multiprocessing as mp
-
         parts = self._parts()
         jobs = [(self.token, self.init, self.args, self.work, c) for c in chunks(self.n, parts)]
-        # The workers start with SIGINT ignored (a disposition survives exec), so a Ctrl-C while they import
-        # gives no tracebacks from them: only this process acts on it, by terminating the pool.
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
-        try:
-            self._pool = mp.get_context("spawn").Pool(parts, initializer=_ignore_sigint)
-        finally:
-            if old is not None:
-                signal.signal(signal.SIGINT, old)
+        if self._pool is None:
+            self._pool = self._new_pool(parts)
         for c, res in zip(jobs, self._pool.imap(_run_chunk_packed, jobs)):
             yield from zip(c[4], res)
         self._pool.close()
 
     def _iter_dask(self):
-        client = self._client = connect(self.dask)
+        if self._client is None:
+            self._client = connect(self.dask)
+        client = self._client
         threads = max(1, sum(client.nthreads().values()))
         for k, c in enumerate(chunks(self.n, threads)):
             self._futures.append(client.submit(run_chunk, self.token, self.init, self.args, self.work, c,

@@ -188,6 +188,30 @@ def test_bad_frame_in_a_large_set_under_two_workers(data, tmp_path, name):
     assert "Traceback" not in r.stderr and not out.exists() and not list(tmp_path.iterdir())
 
 
+@pytest.mark.parametrize("key,value,problem", [
+    ("truth", {"lines": [{"image": [[0, 0], [1, "x"]]}]}, "truth/lines/0/image"),
+    ("camera_pose", [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 2, 0], [0, 0, 0, 1]], "camera_pose: not a rigid transform"),
+])
+def test_bad_frame_entry_is_found_by_the_worker_that_reads_it(data, tmp_path, key, value, problem):
+    # eval vision reads set.json's header in the caller and checks each frame's entry in the worker that
+    # detects it (ImageSet.check_frame): the error names set.json and the key, on 1 and 2 workers alike.
+    root, s, t, _ = data
+    big = _big_set(root, s, "big_ok")
+    bad = tmp_path / "bad"
+    shutil.copytree(big, bad)
+    meta = json.loads((bad / "set.json").read_text())
+    meta["frames"][BAD][key] = value
+    (bad / "set.json").write_text(json.dumps(meta))
+    errs = []
+    for w in (1, 2):
+        out = tmp_path / f"out{w}"
+        r = run_cli(["eval", "vision", "--tables", t, bad, "-o", out, "--workers", w])
+        assert r.exit_code == 1 and "Traceback" not in r.stderr and not out.exists()
+        errs.append([ln for ln in r.stderr.strip().splitlines() if ln.startswith("error:")])
+    assert errs[0] == errs[1] and len(errs[0]) == 1, errs
+    assert errs[0][0].startswith(f"error: {bad / 'set.json'}: frames/{BAD}/") and problem in errs[0][0], errs
+
+
 def test_workers_and_dask_together_is_wrong_usage(data, tmp_path):
     _, s, t, _ = data
     from click.testing import CliRunner

@@ -56,20 +56,25 @@ def build_set(root: Path, frames: int, unique: int, seed: int = 21) -> tuple[Pat
 
 
 def split_frame_time(set_path: Path, tables: Path, sample: int = 50) -> dict:
-    """Milliseconds per frame, in this process: PNG decoding, segmentation (core), detectors (core and
-    their Python wrappers), JSON of the frame's detections."""
+    """Milliseconds per frame, in this process: set.json's share (the caller's read of it, per frame), the
+    check of the frame's entry (a worker's), PNG decoding, segmentation (core), detectors (core and
+    their Python wrappers), scoring, JSON of the frame's detections (io/jsontext.py, detections.json's writer)."""
     from ..detect.frame import FrameSource, detect_lines, detect_robots, robot_boxes
     from ..detect.landmarks import detect_landmarks
     from ..evaluate.perframe import frame_records
     from ..io.imageset import load_imageset
 
+    from ..io.jsontext import dumps
+
     t0 = time.perf_counter()
-    s = load_imageset(set_path)
+    s = load_imageset(set_path, validate="frames-later")     # what the caller reads (eval vision)
     load = (time.perf_counter() - t0) / max(1, len(s))
     src = FrameSource(s, tables=tables)
     n = min(sample, len(s))
-    t = {"png_decode": 0.0, "segment": 0.0, "detect": 0.0, "score": 0.0, "json": 0.0}
+    t = {"check_frame": 0.0, "png_decode": 0.0, "segment": 0.0, "detect": 0.0, "score": 0.0, "json": 0.0}
     for i in range(n):
+        t00 = time.perf_counter()
+        s.check_frame(i)                                        # what a worker checks of the frame's entry
         t0 = time.perf_counter()
         img = s.read_image(i)
         t1 = time.perf_counter()
@@ -84,8 +89,9 @@ def split_frame_time(set_path: Path, tables: Path, sample: int = 50) -> dict:
         t3 = time.perf_counter()
         frame_records(s.frames[i].truth or {}, det)
         t4 = time.perf_counter()
-        json.dumps({"id": s.frames[i].id, "detections": det}, indent=1)
+        dumps({"id": s.frames[i].id, "detections": det})        # the writer of detections.json
         t5 = time.perf_counter()
+        t["check_frame"] += t0 - t00
         t["png_decode"] += t1 - t0
         t["segment"] += t2 - t1
         t["detect"] += t3 - t2
@@ -94,7 +100,7 @@ def split_frame_time(set_path: Path, tables: Path, sample: int = 50) -> dict:
     return {k: round(1000 * v / n, 3) for k, v in t.items()} | {"load_set": round(1000 * load, 3), "frames": n}
 
 
-OUTSIDE_CORE = ("load_set", "png_decode", "score", "json")
+OUTSIDE_CORE = ("load_set", "check_frame", "png_decode", "score", "json")
 
 
 def _cpu() -> tuple[float, float]:
@@ -113,7 +119,8 @@ def run(frames: int, workers: list[int], unique: int, log=None, seed: int = 21) 
         root = Path(tmp)
         log(f"building a {frames}-frame set from {unique} rendered frames ...")
         big, tables = build_set(root, frames, unique, seed)
-        out = {"frames": frames, "unique_frames": unique, "seed": seed, "cores": os.cpu_count(), "runs": []}
+        out = {"frames": frames, "unique_frames": unique, "seed": seed, "cores": os.cpu_count(), "runs": [],
+               "cores_allowed": len(os.sched_getaffinity(0)), "load_average_before": round(os.getloadavg()[0], 1)}
         for w in workers:
             log(f"eval vision, {w} worker(s) ...")
             c0 = _cpu()
@@ -123,7 +130,10 @@ def run(frames: int, workers: list[int], unique: int, log=None, seed: int = 21) 
             main_cpu, workers_cpu = (b - a for a, b in zip(c0, _cpu()))
             out["runs"].append({"workers": w, "seconds": round(dt, 2), "frames_per_s": round(frames / dt, 2),
                                 "line_stage_ms_per_frame": round(f["speed"]["line_stage_ms_per_frame"], 3),
-                                "main_cpu_s": round(main_cpu, 2), "workers_cpu_s": round(workers_cpu, 2)})
+                                "main_cpu_s": round(main_cpu, 2), "workers_cpu_s": round(workers_cpu, 2),
+                                # the caller's CPU per frame: all of it is outside the core when w > 1
+                                "caller_ms_per_frame": round(1000 * main_cpu / frames, 3)})
+        out["load_average_after"] = round(os.getloadavg()[0], 1)    # others' processes share the cores
         base = out["runs"][0]
         for r in out["runs"]:
             r["speedup"] = round(base["seconds"] / r["seconds"], 3)
@@ -161,14 +171,16 @@ def main(argv=None) -> int:
         print(json.dumps(res))
         return 0
     print(f"eval vision over {res['frames']} frames ({res['unique_frames']} distinct, seed {res['seed']}), "
-          f"{res['cores']} cores:")
+          f"{res['cores_allowed']} of {res['cores']} cores, load average {res['load_average_before']} before, "
+          f"{res['load_average_after']} after:")
     for r in res["runs"]:
         print(f"  {r['workers']} worker(s): {r['seconds']:.1f} s, {r['frames_per_s']:.1f} frames/s, x{r['speedup']:.2f}; "
-              f"CPU: caller {r['main_cpu_s']:.1f} s, workers {r['workers_cpu_s']:.1f} s; on idle cores at most "
-              f"x{r['idle_bound_speedup']:.2f}")
+              f"CPU: caller {r['main_cpu_s']:.1f} s ({r['caller_ms_per_frame']:.2f} ms a frame), workers "
+              f"{r['workers_cpu_s']:.1f} s; on idle cores at most x{r['idle_bound_speedup']:.2f}")
     ms = res["ms_per_frame"]
     print(f"  one frame in one process, in the core: segmentation {ms['segment']:.2f} ms, detectors {ms['detect']:.2f} ms")
-    print(f"  outside the core: set.json {ms['load_set']:.2f} ms, PNG decoding {ms['png_decode']:.2f} ms, "
+    print(f"  outside the core: set.json {ms['load_set']:.2f} ms, the frame's entry {ms['check_frame']:.2f} ms, "
+          f"PNG decoding {ms['png_decode']:.2f} ms, "
           f"scoring {ms['score']:.2f} ms, JSON {ms['json']:.2f} ms; {res['outside_core_ms_per_frame']:.2f} ms, "
           f"{100 * res['outside_core_share']:.0f} % of the frame")
     print(f"  a worker process takes {res['worker_start_s']:.1f} s to start (spawn and imports) before its first frame")

@@ -505,8 +505,11 @@ def _pick_samples(imageset, n: int) -> list[int]:
     """Frames to draw: the richest in truth first (lines, corners, a circle), spread over the set."""
     def richness(i):
         t = imageset.frames[i].truth or {}
-        return (len(t.get("lines") or []) + 2 * len(t.get("corners") or []) + 3 * (t.get("center_circle") is not None)
-                + 3 * len(t.get("beacons") or []) + 3 * sum(len(g.get("posts") or []) for g in t.get("goals") or []))
+        try:
+            return (len(t.get("lines") or []) + 2 * len(t.get("corners") or []) + 3 * (t.get("center_circle") is not None)
+                    + 3 * len(t.get("beacons") or []) + 3 * sum(len(g.get("posts") or []) for g in t.get("goals") or []))
+        except (AttributeError, TypeError):
+            return 0     # a truth that breaks the schema: its frame's check (check_frame) names the key
 
     order = sorted(range(len(imageset)), key=lambda i: (-richness(i), i))
     return sorted(order[:n])
@@ -521,7 +524,8 @@ def _eval_init(set_path, tables, masks, line_params, baselines, draw_ids):
     from ..detect.frame import FrameSource
     from ..io.imageset import load_imageset
 
-    imageset = load_imageset(set_path, validate=False)   # the caller validated it
+    # The caller checked the header; each frame's entry is checked where it is detected (_eval_work).
+    imageset = load_imageset(set_path, validate=False)
     return imageset, FrameSource(imageset, tables=tables, masks=masks), line_params, baselines, draw_ids
 
 
@@ -537,6 +541,7 @@ def _eval_work(state, i: int) -> tuple:
     from .perframe import frame_records
 
     imageset, src, line_params, baselines, draw_ids = state
+    imageset.check_frame(i)     # the caller checked set.json's header only: the frame's entry is checked here
     truth = imageset.frames[i].truth or {}
     cm = src.classmap(i)
     cam = imageset.camera(i)
@@ -595,64 +600,70 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
     for b in baselines:
         if b not in BASELINES:
             raise ValueError(f"unknown baseline {b!r}")
-    imageset = load_imageset(set_path)
-    _check_posed(imageset)
-    if not any(f.truth is not None for f in imageset.frames):
-        raise DataError(imageset.json_path, "no frame has truth to score against")
-    given = None
-    if detections is not None:
-        from ..io.detections import read_detections
+    from ..parallel import map_frames
 
-        given = read_detections(detections)
-        missing = [f.id for f in imageset.frames if f.id not in given]
-        if missing:
-            raise DataError(detections, f"has no detections for frame {missing[0]} of {imageset.json_path}")
-        if baselines:
-            raise ValueError("baselines need --tables or --masks")
-    src = None if given is not None else FrameSource(imageset, tables=tables, masks=masks)
-    have_robots = robots_available()
-    pairs, base_pairs, robot_base_pairs, doc_frames = [], [], [], []
-    t_ours = t_base = t_landmarks = 0.0
-    draw_ids = set(_pick_samples(imageset, samples))
-    drawings = []
-    if given is not None:
-        it = range(len(imageset))
-        bar = progress(it) if progress else contextlib.nullcontext(it)
-        with bar as frames_iter:
-            for i in frames_iter:
-                fr = imageset.frames[i]
-                truth = fr.truth or {}
-                det = given[fr.id]
-                pairs.append((truth, det))
-                doc_frames.append({"id": fr.id, "detections": det})
-                if i in draw_ids:
-                    drawings.append((fr.id, overlay(imageset.read_image(i), truth, det, None)))
-    else:
-        from ..parallel import map_frames
+    # The worker processes start (and import) while this process reads set.json; the frames and init's
+    # args follow once it is read (FrameResults.given). Leaving the block stops them, whatever happened.
+    pool = map_frames(None, _eval_init, None, _eval_work, workers, dask).start() if detections is None else None
+    with pool if pool is not None else contextlib.nullcontext():
+        # Each frame's entry (its schema, pose and truth items) is checked where the frame is detected
+        # (_eval_work), so reading a large set here is the JSON parse and its header.
+        imageset = load_imageset(set_path, validate="frames-later")
+        _check_posed(imageset)
+        if not any(f.truth is not None for f in imageset.frames):
+            raise DataError(imageset.json_path, "no frame has truth to score against")
+        given = None
+        if detections is not None:
+            from ..io.detections import read_detections
 
-        results = map_frames(len(imageset), _eval_init, (str(set_path), None if tables is None else str(tables), masks,
-                                                         line_params, tuple(baselines), frozenset(draw_ids)),
-                             _eval_work, workers, dask)
-        bar = progress(results) if progress else contextlib.nullcontext(results)
-        with results, bar as frames_iter:
-            for i, (det, dt, base, dt_base, robot_base, drawing, dt_landmarks, records) in frames_iter:
-                fr = imageset.frames[i]
-                truth = fr.truth or {}
-                # The frame was scored where it was detected: the figures below only add up its records.
-                for d, rec in zip((det, base, robot_base), records):
-                    if rec is not None:
-                        perframe.seed(truth, d, rec)
-                t_ours += dt
-                t_landmarks += dt_landmarks
-                pairs.append((truth, det))
-                doc_frames.append({"id": fr.id, "detections": det})
-                if base is not None:
-                    t_base += dt_base
-                    base_pairs.append((truth, base))
-                if robot_base is not None:
-                    robot_base_pairs.append((truth, robot_base))
-                if drawing is not None:
-                    drawings.append((fr.id, drawing))
+            given = read_detections(detections)
+            missing = [f.id for f in imageset.frames if f.id not in given]
+            if missing:
+                raise DataError(detections, f"has no detections for frame {missing[0]} of {imageset.json_path}")
+            if baselines:
+                raise ValueError("baselines need --tables or --masks")
+        src = None if given is not None else FrameSource(imageset, tables=tables, masks=masks)
+        have_robots = robots_available()
+        pairs, base_pairs, robot_base_pairs, doc_frames = [], [], [], []
+        t_ours = t_base = t_landmarks = 0.0
+        draw_ids = set(_pick_samples(imageset, samples))
+        drawings = []
+        if given is not None:
+            it = range(len(imageset))
+            bar = progress(it) if progress else contextlib.nullcontext(it)
+            with bar as frames_iter:
+                for i in frames_iter:
+                    imageset.check_frame(i)
+                    fr = imageset.frames[i]
+                    truth = fr.truth or {}
+                    det = given[fr.id]
+                    pairs.append((truth, det))
+                    doc_frames.append({"id": fr.id, "detections": det})
+                    if i in draw_ids:
+                        drawings.append((fr.id, overlay(imageset.read_image(i), truth, det, None)))
+        else:
+            results = pool.given(len(imageset), (str(set_path), None if tables is None else str(tables), masks,
+                                                 line_params, tuple(baselines), frozenset(draw_ids)))
+            bar = progress(results) if progress else contextlib.nullcontext(results)
+            with results, bar as frames_iter:
+                for i, (det, dt, base, dt_base, robot_base, drawing, dt_landmarks, records) in frames_iter:
+                    fr = imageset.frames[i]
+                    truth = fr.truth or {}
+                    # The frame was scored where it was detected: the figures below only add up its records.
+                    for d, rec in zip((det, base, robot_base), records):
+                        if rec is not None:
+                            perframe.seed(truth, d, rec)
+                    t_ours += dt
+                    t_landmarks += dt_landmarks
+                    pairs.append((truth, det))
+                    doc_frames.append({"id": fr.id, "detections": det})
+                    if base is not None:
+                        t_base += dt_base
+                        base_pairs.append((truth, base))
+                    if robot_base is not None:
+                        robot_base_pairs.append((truth, robot_base))
+                    if drawing is not None:
+                        drawings.append((fr.id, drawing))
 
     n = max(len(pairs), 1)
     figures = {"set": str(imageset.root), "frames": len(pairs),

@@ -31,9 +31,15 @@ FRAME_KEYS = {"mask": S.nullable(S.NAME), "surface": S.nullable({"type": "string
               "truth": S.nullable({"type": "object"})}   # validated per frame by check_items (S.ITEMS)
 
 
-def set_schema() -> dict:
+def frame_schema() -> dict:
+    """One entry of set.json's frames."""
+    return S.obj({"id": S.NAME, "image": S.NAME}, FRAME_KEYS)
+
+
+def set_schema(frames: bool = True) -> dict:
+    """set.json's schema; frames=False: the header only (each frame's entry is checked by check_frame)."""
     return S.obj({"format": {"const": FORMAT}, "kind": {"enum": list(KINDS)}, "camera": S.CAMERA,
-                  "frames": S.array_of(S.obj({"id": S.NAME, "image": S.NAME}, FRAME_KEYS))},
+                  "frames": S.array_of(frame_schema() if frames else {"type": "object"})},
                  {"classes": S.array_of(S.NAME, 1)})
 
 
@@ -107,10 +113,13 @@ def write_png(path: Path, img: np.ndarray) -> None:
 class ImageSet:
     """A loaded `cmdash-imageset/1` (set.json validated; frames read on demand and validated then)."""
 
-    def __init__(self, root: Path, meta: dict, frames: list[FrameRecord]):
+    def __init__(self, root: Path, meta: dict, frames: list[FrameRecord], raw_frames: list | None = None):
         self.root = root
         self.meta = meta
         self.frames = frames
+        # set.json's frame entries as parsed, kept when they are checked one by one (check_frame).
+        self._raw = raw_frames
+        self._frame_schema = None
 
     # --- the set's header
     @property
@@ -143,6 +152,22 @@ class ImageSet:
     def camera(self, i: int) -> Camera:
         """The camera of frame i, with its pose when the set gives one (else identity)."""
         return camera_from_dict(self.meta["camera"], self.frames[i].camera_pose, self.json_path)
+
+    def check_frame(self, k: int) -> None:
+        """DataError (naming set.json and the key, as load_imageset's) unless frame k's entry is valid:
+        the frame schema, a rigid camera_pose, the truth's items. A no-op on a set loaded with
+        validate=True (every frame was checked then). A set loaded with validate="frames-later" is
+        checked here, frame by frame, by whoever handles the frame (a worker of cmdash_tools.parallel)."""
+        if self._raw is None:
+            return
+        if self._frame_schema is None:
+            self._frame_schema = frame_schema()     # one per set: its compiled check is kept with it
+        fr, jp = self._raw[k], self.json_path
+        S.validate(fr, self._frame_schema, jp, f"frames/{k}")
+        if fr.get("camera_pose") is not None:
+            check_rigid(np.asarray(fr["camera_pose"], dtype=float), jp, f"frames/{k}/camera_pose")
+        if fr.get("truth") is not None:
+            check_items(fr["truth"], jp, f"frames/{k}/truth")
 
     # --- pixels
     def read_image(self, i: int) -> np.ndarray:
@@ -191,12 +216,14 @@ def _inside_set(name: str) -> bool:
     return bool(name) and not p.is_absolute() and ".." not in p.parts
 
 
-def load_imageset(path: str | Path, validate: bool = True) -> ImageSet:
+def load_imageset(path: str | Path, validate: bool | str = True) -> ImageSet:
     """Read and validate set.json of the set at `path` (the folder, or set.json itself).
 
-    validate=False skips the schema, the truth's items and the poses' rigidity (about half the time of
-    reading a large set): only for a worker re-reading a set its caller has just read and validated
-    (cmdash_tools.parallel: the caller's load is what reports a bad set.json)."""
+    validate="frames-later" checks the header (format, kind, camera, classes, each frame's id and file
+    names, duplicate ids) and leaves each frame's entry (its schema, the pose's rigidity, the truth's
+    items: ~1 ms a frame) to `ImageSet.check_frame(k)`, which a per-frame command calls in the worker
+    that handles frame k (cmdash_tools.parallel): the same error, raised where the frame is read.
+    validate=False checks none of it (and check_frame is then the only check of a frame's entry)."""
     root = Path(path)
     if root.name == "set.json":
         root = root.parent
@@ -208,8 +235,9 @@ def load_imageset(path: str | Path, validate: bool = True) -> ImageSet:
     meta = read_json(jp, FORMAT)
     if meta.get("kind") not in KINDS:
         raise DataError(jp, f"unknown kind {meta.get('kind')!r}, expected one of {', '.join(KINDS)}")
+    later = validate == "frames-later" or validate is False
     if validate:
-        S.validate(meta, set_schema(), jp)
+        S.validate(meta, set_schema(frames=not later), jp)
         check_intrinsics(meta["camera"], jp)
     classes = meta.get("classes", CANONICAL_CLASSES)
     if not (isinstance(classes, list) and classes and all(isinstance(c, str) for c in classes)):
@@ -238,18 +266,25 @@ def load_imageset(path: str | Path, validate: bool = True) -> ImageSet:
         seen.add(fr["id"])
         pose = fr.get("camera_pose")
         if pose is not None:
-            pose = np.asarray(pose, dtype=float)
-            if validate:
+            try:
+                pose = np.asarray(pose, dtype=float)
+            except (TypeError, ValueError):
+                pose = None             # not numbers: the schema names the key (check_frame below)
+            if pose is None or pose.shape != (4, 4):
+                if later:
+                    ImageSet(root, meta, [], raw).check_frame(k)
+                raise DataError(jp, f"frames/{k}/camera_pose: not a 4x4 matrix")
+            if validate and not later:
                 check_rigid(pose, jp, f"frames/{k}/camera_pose")
         rp = fr.get("robot_pose")
-        if validate and fr.get("truth") is not None:
+        if validate and not later and fr.get("truth") is not None:
             check_items(fr["truth"], jp, f"frames/{k}/truth")
         if fr.get("surface") is not None and not isinstance(fr["surface"], str):
             raise DataError(jp, f"frame {fr['id']}: surface must be a name (string)")
         frames.append(FrameRecord(id=fr["id"], image=fr["image"], mask=fr.get("mask"), surface=fr.get("surface"),
                                   camera_pose=pose, robot_pose=rp, truth=fr.get("truth"),
                                   extra={k2: v for k2, v in fr.items() if k2 not in known}))
-    return ImageSet(root, {k: v for k, v in meta.items() if k != "frames"}, frames)
+    return ImageSet(root, {k: v for k, v in meta.items() if k != "frames"}, frames, raw if later else None)
 
 
 class ImageSetWriter:
