@@ -56,9 +56,15 @@ def _store(cache: dict, truth, det, record) -> None:
     cache[(id(truth), id(det))] = (truth, det, record)
 
 
+_LOADED: list = []
+
+
 def _load_steps() -> None:
     # The modules that register steps: a worker that imported only the detectors still computes them all.
-    from . import bands, robots, vision  # noqa: F401
+    if not _LOADED:
+        from . import bands, robots, vision  # noqa: F401
+
+        _LOADED.append(True)
 
 
 def frame_records(truth: dict, det: dict) -> dict:
@@ -77,10 +83,14 @@ def frame_records(truth: dict, det: dict) -> dict:
 def seed(truth: dict, det: dict, records: dict) -> None:
     """Store a frame's records (from frame_records on equal dicts) for the caller's truth and det."""
     _load_steps()
+    key = (id(truth), id(det))
     for name, record in records.items():
         step = _STEPS.get(name)
         if step is not None:
-            _store(step.cache, truth, det, record)
+            cache = step.cache
+            if len(cache) >= MAX_ENTRIES:
+                cache.clear()
+            cache[key] = (truth, det, record)     # as _store, inline: the caller seeds every frame
 
 
 def clear() -> None:
