@@ -6,7 +6,6 @@ import contextlib
 import json
 import math
 import os
-import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -149,10 +148,6 @@ def read_input_text(path: str | Path, expected: str) -> str:
         raise DataError(Path(path), "not a text file") from None
 
 
-# A JSON number that may overflow a double: an exponent of 3+ digits (1e308 is the largest), or 300+ digits.
-_MAY_OVERFLOW = re.compile(r"[eE][+-]?0*[1-9]\d{2}|\d{300}")
-
-
 def read_json(path: str | Path, expected_format: str | None = None) -> dict:
     """Read a JSON file; with `expected_format`, check its `format` string."""
     path = Path(path)
@@ -164,13 +159,8 @@ def read_json(path: str | Path, expected_format: str | None = None) -> dict:
             nonfinite.append(text)
         return v
 
-    text = read_input_text(path, "a JSON file")
     try:
-        # A float overflows to inf only with an exponent of three digits or a mantissa of hundreds of digits;
-        # only then is each float parsed through `number` (a Python call per float: a large set.json
-        # holds ~100 floats a frame). NaN and Infinity always go through parse_constant.
-        hook = number if _MAY_OVERFLOW.search(text) else None
-        obj = json.loads(text, parse_float=hook, parse_constant=number)
+        obj = json.loads(read_input_text(path, "a JSON file"), parse_float=number, parse_constant=number)
     except json.JSONDecodeError as e:
         raise DataError(path, f"not valid JSON ({e.msg} at line {e.lineno})") from None
     from .schema import find_nonfinite
