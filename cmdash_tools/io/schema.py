@@ -17,8 +17,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import jsonschema
-
 from ..errors import DataError
 
 # Bounds that no real input reaches but that keep every later float computation finite: image
@@ -131,6 +129,8 @@ def _finite_integer(checker, instance) -> bool:
 
 
 def _numeric_errors(instance, shape, bound, min_items, path=()):
+    import jsonschema
+
     if not shape:
         if not _finite_number(None, instance):
             yield jsonschema.ValidationError(f"{_value(instance)} is not a finite number", path=path, instance=instance)
@@ -159,10 +159,27 @@ def _x_numeric(validator, spec, instance, schema):
 
 # Draft 2020-12 with "number" meaning a finite number (values parsed from text, a .col's merge "nan",
 # are checked by the same schemas as JSON ones) and the `x-numeric` keyword for arrays of numbers.
-Validator = jsonschema.validators.extend(
-    jsonschema.Draft202012Validator, validators={"x-numeric": _x_numeric},
-    type_checker=jsonschema.Draft202012Validator.TYPE_CHECKER.redefine_many(
-        {"number": _finite_number, "integer": _finite_integer}))
+# Built on first use (`Validator`, a module attribute): importing jsonschema takes about as long as
+# importing NumPy, and a valid document never needs it (the compiled check accepts it), so neither a
+# command nor each of its worker processes pays for it unless a document is wrong.
+_VALIDATOR: list = []
+
+
+def _validator_class():
+    if not _VALIDATOR:
+        import jsonschema
+
+        _VALIDATOR.append(jsonschema.validators.extend(
+            jsonschema.Draft202012Validator, validators={"x-numeric": _x_numeric},
+            type_checker=jsonschema.Draft202012Validator.TYPE_CHECKER.redefine_many(
+                {"number": _finite_number, "integer": _finite_integer})))
+    return _VALIDATOR[0]
+
+
+def __getattr__(name: str):
+    if name == "Validator":
+        return _validator_class()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _where(error: jsonschema.ValidationError) -> str:
@@ -202,7 +219,9 @@ def validate(doc, schema: dict, source: str | Path | None, where: str = "") -> N
     check = _compiled(schema)
     if check is not None and check(doc):
         return
-    error = jsonschema.exceptions.best_match(Validator(schema).iter_errors(doc))
+    import jsonschema
+
+    error = jsonschema.exceptions.best_match(_validator_class()(schema).iter_errors(doc))
     if error is None:
         return
     key = _where(error)
