@@ -6,6 +6,7 @@ Frames come back as H x W x 3 uint8 arrays in Y, U, V order; masks as H x W uint
 from __future__ import annotations
 
 import copy
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -212,6 +213,9 @@ def _is_number(x) -> bool:
 
 def _inside_set(name: str) -> bool:
     """A frame's file must be a relative path that stays inside the set's folder (a set is self-contained)."""
+    if os.sep == "/" and os.altsep is None:
+        # Path(name)'s answer on POSIX without building a Path (two per frame of a large set.json)
+        return bool(name) and not name.startswith("/") and ".." not in name.split("/")
     p = Path(name)
     return bool(name) and not p.is_absolute() and ".." not in p.parts
 
