@@ -8,10 +8,11 @@ builds a set of `--frames` frames out of hard links to them (the per-frame work 
 fresh frames; rendering 2,000 would take longer than the measurement). Then runs
 `evaluate_vision(..., workers=N)` end to end for each N, wall clock, and, in this process on a
 sample of frames, splits one frame's time into what runs in the core (segmentation, the detectors:
-robots, lines, landmarks) and what runs outside it: reading set.json (its share per frame: parsing
-and validating the frame's entry, done by the caller and by every worker), PNG decoding, scoring the
-frame against its truth (perframe.frame_records) and the JSON the command writes (per frame of
-detections.json). Not a `cmdash bench` suite: one measurement takes minutes, not the harness's
+robots, lines, landmarks) and what runs outside it: reading set.json (its share per frame: the JSON
+parse and the header, done by the caller and by every worker), the check of the frame's entry (in the
+worker that detects it), PNG decoding, scoring the frame against its truth (perframe.frame_records)
+and the JSON the command writes (per frame of detections.json, by io/jsontext.py). The caller's CPU
+per frame with N workers is printed beside each run: with N > 1 all of it is outside the core. Not a `cmdash bench` suite: one measurement takes minutes, not the harness's
 fractions of a second. Run it under `taskset -c 0,1` to measure on two cores.
 """
 
