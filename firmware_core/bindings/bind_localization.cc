@@ -36,6 +36,7 @@ const DoubleParam kDoubles[] = {
     {"line_sigma_rel", &cmdash::LocalizationParams::line_sigma_rel},
     {"line_sigma_min", &cmdash::LocalizationParams::line_sigma_min},
     {"max_range", &cmdash::LocalizationParams::max_range},
+    {"landmark_max_range", &cmdash::LocalizationParams::landmark_max_range},
     {"outlier", &cmdash::LocalizationParams::outlier},
     {"off_field", &cmdash::LocalizationParams::off_field},
     {"grid_mm", &cmdash::LocalizationParams::grid_mm},

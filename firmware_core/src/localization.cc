@@ -85,7 +85,7 @@ Localizer::Localizer(const LocalizationParams& params, const FieldModel& field) 
 static bool params_ok(const LocalizationParams& p) {
   const double v[] = {p.trans_per_mm, p.trans_per_rad, p.rot_per_rad, p.rot_per_mm, p.trans_floor, p.rot_floor, p.stuck_share, p.stuck_stay,
                       p.range_sigma_rel, p.range_sigma_min, p.bearing_sigma, p.heading_sigma, p.line_sigma_rel,
-                      p.line_sigma_min, p.max_range, p.outlier, p.off_field, p.grid_mm, p.alpha_short,
+                      p.line_sigma_min, p.max_range, p.landmark_max_range, p.outlier, p.off_field, p.grid_mm, p.alpha_short,
                       p.alpha_long, p.reset_gain, p.max_reset, p.reset_floor, p.reset_pos_sigma, p.reset_rot_sigma, p.side_z, p.side_reset, p.side_lost,
                       p.cluster_radius, p.cluster_angle};
   for (double x : v)

@@ -37,7 +37,7 @@ void PerceptEvaluator::add_mark(const LocalizationParams& p, double x, double y,
                                 bool half_turn, bool coloured) {
   const int first = n_marks_ > 0 ? marks_[n_marks_ - 1].last : 0;
   const double r = std::hypot(x, y);
-  if (!(r <= p.max_range) || first >= n_cand_ || n_marks_ >= kMaxLandmarks) {
+  if (!(r <= (coloured ? p.landmark_max_range : p.max_range)) || first >= n_cand_ || n_marks_ >= kMaxLandmarks) {
     n_cand_ = first;
     return;
   }

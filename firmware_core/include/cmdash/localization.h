@@ -50,7 +50,11 @@ struct LocalizationParams {
   double heading_sigma = 0.30;     // rad, a corner's or the circle's direction
   double line_sigma_rel = 0.06;
   double line_sigma_min = 50.0;    // mm
-  double max_range = 3500.0;       // mm; percepts further away are not used
+  double max_range = 3500.0;       // mm; lines, corners and the circle further away are not used
+  double landmark_max_range = 8000.0;  // mm; the same for goal posts and beacons: identified by their colours,
+                                   // one far away still says where the robot is (its range sigma grows with
+                                   // the range); dropping them at max_range left kidnapped robots that saw a
+                                   // beacon 3.7-4 m away lost for 2 s (dev run 402). The landmark stage's own limit
   int line_points = 4;             // points taken along each seen line
   double outlier = 0.15;           // each term is outlier + (1 - outlier) * gaussian: a false percept
                                    // costs a bounded factor instead of killing the true pose
