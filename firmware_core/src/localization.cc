@@ -48,7 +48,13 @@ void SampleSet::resize(int count) {
   y.assign(k, 0.0);
   theta.assign(k, 0.0);
   w.assign(k, count > 0 ? 1.0 / count : 0.0);
+  cos_t.assign(k, 1.0);
+  sin_t.assign(k, 0.0);
   stuck.assign(k, 0);
+}
+
+void SampleSet::sync_trig() {
+  for (int i = 0; i < n; ++i) set_pose(i, x[static_cast<std::size_t>(i)], y[static_cast<std::size_t>(i)], theta[static_cast<std::size_t>(i)]);
 }
 
 double Rng::normal() {
@@ -115,9 +121,9 @@ LocalizationStatus Localizer::init() {
 
 void Localizer::reset_to(const Pose2& pose, double pos_sigma, double rot_sigma) {
   for (int i = 0; i < s_.n; ++i) {
-    s_.x[i] = pose.x + pos_sigma * rng_.normal();
-    s_.y[i] = pose.y + pos_sigma * rng_.normal();
-    s_.theta[i] = wrap_angle(pose.theta + rot_sigma * rng_.normal());
+    const double x = pose.x + pos_sigma * rng_.normal();
+    const double y = pose.y + pos_sigma * rng_.normal();
+    s_.set_pose(i, x, y, wrap_angle(pose.theta + rot_sigma * rng_.normal()));
     s_.w[i] = 1.0 / s_.n;
     s_.stuck[i] = 0;
   }
@@ -129,9 +135,9 @@ void Localizer::reset_to(const Pose2& pose, double pos_sigma, double rot_sigma) 
 void Localizer::reset_uniform() {
   const double hx = f_.half_length + f_.carpet_margin, hy = f_.half_width + f_.carpet_margin;
   for (int i = 0; i < s_.n; ++i) {
-    s_.x[i] = (2 * rng_.uniform() - 1) * hx;
-    s_.y[i] = (2 * rng_.uniform() - 1) * hy;
-    s_.theta[i] = (2 * rng_.uniform() - 1) * kPi;
+    const double x = (2 * rng_.uniform() - 1) * hx;
+    const double y = (2 * rng_.uniform() - 1) * hy;
+    s_.set_pose(i, x, y, (2 * rng_.uniform() - 1) * kPi);
     s_.w[i] = 1.0 / s_.n;
     s_.stuck[i] = 0;
   }

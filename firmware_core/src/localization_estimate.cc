@@ -49,7 +49,7 @@ bool cluster_mean(const LocalizationParams& p, const SampleSet& s, double* cx, d
     const double dx = s.x[i] - *cx, dy = s.y[i] - *cy;
     if (dx * dx + dy * dy > r2 || std::fabs(wrap_near(s.theta[i] - *ct)) > p.cluster_angle) continue;
     const double w = s.w[i];
-    sw += w, sx += w * s.x[i], sy += w * s.y[i], sc += w * std::cos(s.theta[i]), ss += w * std::sin(s.theta[i]);
+    sw += w, sx += w * s.x[i], sy += w * s.y[i], sc += w * s.cos_t[i], ss += w * s.sin_t[i];
     ++n;
   }
   if (n == 0 || !(sw > 0)) return false;
@@ -64,21 +64,28 @@ void estimate_pose(const LocalizationParams& p, const FieldModel& f, const Sampl
                    LocalizationResult* out) {
   if (s.n == 0) return;
   const Grid g = grid_for(p, f);
-  if (static_cast<int>(cell->size()) != g.size()) cell->assign(static_cast<std::size_t>(g.size()), 0.0);  // first call only
-  std::fill(cell->begin(), cell->end(), 0.0);
-  int best = 0;
+  // `cell` holds the grid's weights, then each sample's cell index: the grid stays zero between calls
+  // (only the cells touched are cleared again, not the whole 22 KB grid) and each index is computed once.
+  const auto grid = static_cast<std::size_t>(g.size());
+  if (cell->size() != grid + static_cast<std::size_t>(s.n)) cell->assign(grid + static_cast<std::size_t>(s.n), 0.0);  // first call only
+  double* weight = cell->data();
+  double* index = cell->data() + grid;
+  int best = g.index(s.x[0], s.y[0], s.theta[0]);
   for (int i = 0; i < s.n; ++i) {
     const int k = g.index(s.x[i], s.y[i], s.theta[i]);
-    (*cell)[k] += s.w[i];
-    if ((*cell)[k] > (*cell)[best]) best = k;
+    index[i] = k;
+    weight[k] += s.w[i];
+    if (weight[k] > weight[best]) best = k;
   }
   // Seed: the weighted mean of the heaviest cell's samples.
+  const double best_cell = best;
   double sw = 0, sx = 0, sy = 0, sc = 0, ss = 0;
   for (int i = 0; i < s.n; ++i) {
-    if (g.index(s.x[i], s.y[i], s.theta[i]) != best) continue;
+    if (index[i] != best_cell) continue;
     sw += s.w[i], sx += s.w[i] * s.x[i], sy += s.w[i] * s.y[i];
-    sc += s.w[i] * std::cos(s.theta[i]), ss += s.w[i] * std::sin(s.theta[i]);
+    sc += s.w[i] * s.cos_t[i], ss += s.w[i] * s.sin_t[i];  // kept with theta by every step
   }
+  for (int i = 0; i < s.n; ++i) weight[static_cast<std::size_t>(index[i])] = 0.0;
   double cx = sw > 0 ? sx / sw : s.x[0], cy = sw > 0 ? sy / sw : s.y[0];
   double ct = sw > 0 ? std::atan2(ss, sc) : s.theta[0];
   int members = 0;

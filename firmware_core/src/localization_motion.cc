@@ -55,10 +55,8 @@ void motion_update(const LocalizationParams& p, const Pose2& delta, double stuck
     const double dx = stuck ? p.trans_floor * nt.draw(rng) : delta.x + st * nt.draw(rng);
     const double dy = stuck ? p.trans_floor * nt.draw(rng) : delta.y + st * nt.draw(rng);
     const double da = stuck ? p.rot_floor * nt.draw(rng) : delta.theta + sr * nt.draw(rng);
-    const double c = std::cos(s->theta[i]), sn = std::sin(s->theta[i]);
-    s->x[i] += c * dx - sn * dy;
-    s->y[i] += sn * dx + c * dy;
-    s->theta[i] = wrap_near(s->theta[i] + da);
+    const double c = s->cos_t[i], sn = s->sin_t[i];  // of the heading before the step
+    s->set_pose(i, s->x[i] + c * dx - sn * dy, s->y[i] + sn * dx + c * dy, wrap_near(s->theta[i] + da));
   }
 }
 

@@ -19,6 +19,8 @@ void resample_low_variance(SampleSet* s, SampleSet* scratch, Rng* rng) {
     scratch->x[i] = s->x[j];
     scratch->y[i] = s->y[j];
     scratch->theta[i] = s->theta[j];
+    scratch->cos_t[i] = s->cos_t[j];
+    scratch->sin_t[i] = s->sin_t[j];
     scratch->w[i] = 1.0 / n;
     scratch->stuck[i] = s->stuck[j];
     pointer += step;
@@ -26,6 +28,8 @@ void resample_low_variance(SampleSet* s, SampleSet* scratch, Rng* rng) {
   s->x.swap(scratch->x);
   s->y.swap(scratch->y);
   s->theta.swap(scratch->theta);
+  s->cos_t.swap(scratch->cos_t);
+  s->sin_t.swap(scratch->sin_t);
   s->w.swap(scratch->w);
   s->stuck.swap(scratch->stuck);
 }

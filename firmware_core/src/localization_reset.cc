@@ -185,7 +185,7 @@ int sensor_reset(const LocalizationParams& p, const FieldModel& f, const LineDis
     }
     if (!any) continue;
     const int i = static_cast<int>(rng->uniform() * s->n);
-    s->x[i] = best.x, s->y[i] = best.y, s->theta[i] = best.theta;
+    s->set_pose(i, best.x, best.y, best.theta);
     if (!s->stuck.empty()) s->stuck[i] = 0;
     ++replaced;
   }

@@ -60,15 +60,14 @@ void PerceptEvaluator::prepare(const LocalizationParams& p, const FieldModel& f,
   n_lines_ = n_points_ = n_marks_ = n_cand_ = n_coloured_ = 0;
   for (int i = 0; i < obs.n_lines; ++i) {
     const FieldSegment& l = obs.lines[i];
-    const double dir = std::atan2(l.y2 - l.y1, l.x2 - l.x1);
     SeenLine& line = lines_[n_lines_];
-    line = SeenLine{std::cos(dir), std::sin(dir), n_points_, n_points_};
+    line = SeenLine{l.x1, l.y1, l.x2 - l.x1, l.y2 - l.y1, n_points_, n_points_};
     for (int k = 0; k < p.line_points && n_points_ < kMaxPoints; ++k) {
       const double t = (k + 0.5) / p.line_points;
       const double x = l.x1 + t * (l.x2 - l.x1), y = l.y1 + t * (l.y2 - l.y1);
       const double r = std::hypot(x, y);
       if (!(r <= p.max_range)) continue;
-      points_[n_points_++] = LinePoint{x, y, 1.0 / clamp_sigma(p.line_sigma_min, p.line_sigma_rel, r)};
+      points_[n_points_++] = LinePoint{t, 1.0 / clamp_sigma(p.line_sigma_min, p.line_sigma_rel, r)};
     }
     line.last = n_points_;
     if (line.last > line.first) ++n_lines_;
@@ -102,16 +101,22 @@ void PerceptEvaluator::prepare(const LocalizationParams& p, const FieldModel& f,
 // Point landmarks are compared in the field frame: the seen point and its line of sight mapped to the
 // field once, then each candidate's difference split along the line of sight (range error) and across it
 // (bearing error times range), a rotation per landmark instead of one per candidate.
-inline double PerceptEvaluator::best_z2(const Landmark& m, const Pose2& pose, double c, double s, double inv_h2) const {
+// Most candidates are far off (a corner of the same type elsewhere on the field): their range error alone
+// exceeds the best so far, and they are dropped before the bearing and the heading are computed. Beyond
+// `cap` (the mixture's table end) every error gives the same likelihood, so the search starts there.
+inline double PerceptEvaluator::best_z2(const Landmark& m, const Pose2& pose, double c, double s, double inv_h2,
+                                        double cap) const {
   const double fx = pose.x + c * m.x - s * m.y, fy = pose.y + s * m.x + c * m.y;
   const double vx = c * m.ux - s * m.uy, vy = s * m.ux + c * m.uy;
-  double best = 1e300;
+  double best = cap;
   for (int j = m.first; j < m.last; ++j) {
     const Candidate& q = cand_[j];
     const double ex = q.x - fx, ey = q.y - fy;
     const double zr = (ex * vx + ey * vy) * m.inv_range_sigma;
+    double z2 = zr * zr;
+    if (z2 >= best) continue;
     const double zb = (ey * vx - ex * vy) * m.inv_across_sigma;
-    double z2 = zr * zr + zb * zb;
+    z2 += zb * zb;
     if (m.oriented && z2 < best) {
       double dh = q.heading - pose.theta - m.heading;
       dh = m.half_turn ? 0.5 * wrap_near(2.0 * dh) : wrap_near(dh);
@@ -124,35 +129,41 @@ inline double PerceptEvaluator::best_z2(const Landmark& m, const Pose2& pose, do
 
 double PerceptEvaluator::likelihood(const LocalizationParams& p, const FieldModel& f, const LineDistanceTables& t,
                                     const Pose2& pose) const {
-  const double c = std::cos(pose.theta), s = std::sin(pose.theta);
+  return likelihood(p, f, t, pose, std::cos(pose.theta), std::sin(pose.theta));
+}
+
+double PerceptEvaluator::likelihood(const LocalizationParams& p, const FieldModel& f, const LineDistanceTables& t,
+                                    const Pose2& pose, double c, double s) const {
   double lik = f.on_carpet(pose.x, pose.y) ? 1.0 : p.off_field;
   for (int k = 0; k < n_lines_; ++k) {
     const SeenLine& l = lines_[k];
-    // The seen line's direction on the field: along x or along y.
-    const double ca = l.dir_c * c - l.dir_s * s, sa = l.dir_s * c + l.dir_c * s;
-    const int axis = std::fabs(ca) >= std::fabs(sa) ? 0 : 1;
+    // The line mapped to the field once (its first end and its vector); its points are a + t d, two
+    // multiply-adds each instead of a rotation each. Its direction on the field: along x or along y.
+    const double ax = pose.x + c * l.ax - s * l.ay, ay = pose.y + s * l.ax + c * l.ay;
+    const double dx = c * l.dx - s * l.dy, dy = s * l.dx + c * l.dy;
+    const int axis = std::fabs(dx) >= std::fabs(dy) ? 0 : 1;
     // One term per seen line, not per point: a false line is one error, and its points' errors are not
     // independent (point terms made a false line cost outlier^line_points, which let one false line
     // outweigh every landmark).
     double z2 = 0;
     for (int i = l.first; i < l.last; ++i) {
       const LinePoint& q = points_[i];
-      const double fx = pose.x + c * q.x - s * q.y, fy = pose.y + s * q.x + c * q.y;
-      const double z = t.distance(axis, fx, fy) * q.inv_sigma;
+      const double z = t.distance(axis, ax + q.t * dx, ay + q.t * dy) * q.inv_sigma;
       z2 += z * z;
     }
     lik *= mixture(z2);
   }
   const double inv_h2 = 1.0 / (p.heading_sigma * p.heading_sigma);
-  for (int i = 0; i < n_marks_; ++i) lik *= mixture(best_z2(marks_[i], pose, c, s, inv_h2));
+  for (int i = 0; i < n_marks_; ++i) lik *= mixture(best_z2(marks_[i], pose, c, s, inv_h2, kMaxZ2));
   return lik;
 }
 
 int PerceptEvaluator::coloured_agreeing(const Pose2& pose, double z_max) const {
   const double c = std::cos(pose.theta), s = std::sin(pose.theta);
+  const double z2_max = z_max * z_max;
   int n = 0;
   for (int i = 0; i < n_marks_; ++i)
-    if (marks_[i].coloured && best_z2(marks_[i], pose, c, s, 0.0) <= z_max * z_max) ++n;
+    if (marks_[i].coloured && best_z2(marks_[i], pose, c, s, 0.0, z2_max + 1.0) <= z2_max) ++n;
   return n;
 }
 
@@ -229,7 +240,8 @@ double sensor_update(const LocalizationParams& p, const FieldModel& f, const Lin
   if (n_terms == 0 || s->n == 0) return 0.0;
   double total = 0, mean_term = 0;
   for (int i = 0; i < s->n; ++i) {
-    const double lik = eval.likelihood(p, f, t, Pose2{s->x[i], s->y[i], s->theta[i]});
+    const auto k = static_cast<std::size_t>(i);
+    const double lik = eval.likelihood(p, f, t, Pose2{s->x[k], s->y[k], s->theta[k]}, s->cos_t[k], s->sin_t[k]);
     s->w[i] = lik;
     total += lik;
     mean_term += std::exp(std::log(std::max(lik, 1e-300)) / n_terms);

@@ -204,6 +204,46 @@ TEST(LocalizationSensor, EachKindAloneAgreesWithItsModel) {
   EXPECT_NEAR(percept_log_likelihood(p, f, t, circ, Pose2{-400, -200, 2.0 - kPi}, nullptr), ll, 1e-3);
 }
 
+TEST(LocalizationSensor, FarBeaconsCountFarLinesDoNot) {
+  const FieldModel f = field_2005();
+  LineDistanceTables t;
+  ASSERT_TRUE(t.build(f, 20));
+  LocalizationParams p;
+  // 4.2 m from the beacon at (1350, 1950), beyond the lines' max_range but within landmark_max_range.
+  const Pose2 truth{-2200, 0, 0.5};
+  LocalizationPercepts o;
+  float x, y;
+  to_robot(truth, f.beacons[0].x, f.beacons[0].y, &x, &y);
+  ASSERT_GT(std::hypot(x, y), p.max_range);
+  o.add_beacon(f.beacons[0].top, f.beacons[0].bottom, x, y);
+  o.add_line(x - 200, y, x + 200, y);  // a line as far away: dropped
+  int terms = 0;
+  const double at = percept_log_likelihood(p, f, t, o, truth, &terms);
+  EXPECT_EQ(terms, 1);
+  EXPECT_GT(at, percept_log_likelihood(p, f, t, o, Pose2{-2200, 0, 0.9}, nullptr) + 1.0);
+  p.landmark_max_range = p.max_range;
+  percept_log_likelihood(p, f, t, o, truth, &terms);
+  EXPECT_EQ(terms, 0);
+}
+
+TEST(LocalizationSamples, HeadingsKeepTheirCosineAndSine) {
+  // cos_t, sin_t are kept with theta by every step of an update (motion, resampling, resetting).
+  const FieldModel f = field_2005();
+  Localizer loc;
+  ASSERT_EQ(loc.init(), LocalizationStatus::Ok);
+  const Pose2 truth{-1900, -400, 2.5};
+  LocalizationResult r;
+  for (int k = 0; k < 20; ++k) {
+    ASSERT_EQ(loc.update(Pose2{10.0 * k, 0, 0.05 * k}, ideal_percepts(f, truth, 2500), &r), LocalizationStatus::Ok);
+    const SampleSet& s = loc.samples();
+    for (int i = 0; i < s.n; ++i) {
+      ASSERT_DOUBLE_EQ(s.cos_t[i], std::cos(s.theta[i]));
+      ASSERT_DOUBLE_EQ(s.sin_t[i], std::sin(s.theta[i]));
+    }
+  }
+  EXPECT_GT(r.resets + r.cluster, 0);
+}
+
 TEST(LocalizationResample, LowVarianceCopiesByWeight) {
   SampleSet s, scratch;
   s.resize(100);
@@ -283,6 +323,7 @@ TEST(LocalizationEstimate, PicksTheHeavierCluster) {
     s.theta[i] = (a ? 3.1 : 0.0) + 0.05 * rng.normal();  // cluster a straddles the +-pi seam
     s.w[i] = 0.01;
   }
+  s.sync_trig();
   std::vector<double> cells;
   LocalizationResult r;
   estimate_pose(p, f, s, &cells, &r);
@@ -325,7 +366,9 @@ TEST(Localizer, TracksAndRecoversFromAKidnap) {
     odo.x += 10.8 * co, odo.y += 10.8 * so, odo.theta += 0.0108;
     ASSERT_EQ(loc.update(odo, ideal_percepts(f, truth, 2000), &r), LocalizationStatus::Ok);
     const double err = std::hypot(r.pose.x - truth.x, r.pose.y - truth.y);
-    if ((k > 20 && k < 150) || k > 240) worst_tracked = std::max(worst_tracked, err);
+    // Only while the robot is on the carpet: the circle takes it past the carpet's edge after frame 262
+    // (y < -2000), where the filter's off-carpet factor rightly keeps the samples inside (200 mm behind).
+    if (((k > 20 && k < 150) || k > 240) && f.on_carpet(truth.x, truth.y)) worst_tracked = std::max(worst_tracked, err);
   }
   EXPECT_LT(worst_tracked, 150);
   EXPECT_LT(std::fabs(wrap_angle(r.pose.theta - truth.theta)), 0.1);

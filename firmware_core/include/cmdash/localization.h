@@ -66,9 +66,11 @@ struct LocalizationParams {
   double alpha_long = 0.03;
   double reset_gain = 1.0;         // share replaced = gain * (1 - short / long), at most max_reset
   double max_reset = 0.5;
-  double reset_floor = 0.02;       // share replaced in every update that sees a beacon or a goal post:
-                                   // a filter settled on a wrong pose (the field's mirror image) finds
-                                   // its way out only through samples drawn from the percepts
+  double reset_floor = 0.0;        // share replaced at least in every update that sees a beacon or a goal post
+                                   // (0: only what 1 - short / long says, the report's rule). 0.02 was there
+                                   // for a filter settled on the mirror image, which side_reset handles now;
+                                   // on dev runs it let blocked robots jump (largest blocked error 1.9 m
+                                   // with it, 0.4 m without, kidnap recovery the same)
   int reset_candidates = 6;        // poses drawn per replaced sample; the likeliest is kept
   int mirror_guard = 1;            // 1: while the coloured landmarks last seen agreed with the estimate, a
                                    // pose drawn from a corner or the centre circle (which the field's mirror
@@ -130,8 +132,17 @@ const char* localization_status_name(LocalizationStatus s);
 struct SampleSet {
   int n = 0;
   std::vector<double> x, y, theta, w;
+  // cos and sin of each theta, kept with it by every step that sets a heading (the motion update, resampling,
+  // resetting, the starts): the motion update, the sensor update and the estimate all need them, and
+  // computing them once per sample and frame instead of in each took sin/cos from 14 % of an update to 3 %.
+  std::vector<double> cos_t, sin_t;
   std::vector<unsigned char> stuck;  // 1: the sample's robot is not moving, whatever odometry says
   void resize(int count);
+  void set_pose(int i, double px, double py, double ptheta) {
+    const auto k = static_cast<std::size_t>(i);
+    x[k] = px, y[k] = py, theta[k] = ptheta, cos_t[k] = std::cos(ptheta), sin_t[k] = std::sin(ptheta);
+  }
+  void sync_trig();  // recomputes cos_t, sin_t from theta (after setting theta directly, as tests do)
 };
 
 // A small deterministic generator (xorshift64*), so that a run's estimates are reproducible.
@@ -214,6 +225,9 @@ class PerceptEvaluator {
   // The product of every term's mixture likelihood at `pose` (linear; at least outlier^terms).
   double likelihood(const LocalizationParams& p, const FieldModel& f, const LineDistanceTables& t,
                     const Pose2& pose) const;
+  // The same with the heading's cosine c and sine s given (a sample's, from SampleSet::cos_t, sin_t).
+  double likelihood(const LocalizationParams& p, const FieldModel& f, const LineDistanceTables& t, const Pose2& pose,
+                    double c, double s) const;
   // The coloured landmarks (goal posts, beacons) of the frame, and how many of them lie within
   // `z_max` sigmas of where the field model puts them seen from `pose`: the percepts that tell the
   // field from its mirror image.
@@ -222,11 +236,11 @@ class PerceptEvaluator {
 
  private:
   struct SeenLine {
-    double dir_c, dir_s;  // the seen line's direction in the robot frame (cos, sin)
-    int first, last;      // its points [first, last)
+    double ax, ay, dx, dy;  // its first end and the vector to its other end, robot frame (mm)
+    int first, last;        // its points [first, last)
   };
   struct LinePoint {
-    double x, y, inv_sigma;  // robot frame mm, 1 / sigma
+    double t, inv_sigma;  // where along its line (a + t d), 1 / sigma (1 / mm)
   };
   struct Landmark {
     double x, y;                 // robot frame, mm
@@ -245,8 +259,9 @@ class PerceptEvaluator {
   void add_mark(const LocalizationParams& p, double x, double y, double heading, bool oriented, bool half_turn,
                 bool coloured);
   // The smallest squared normalised error of landmark m over its candidates, seen from the pose whose
-  // heading's cosine and sine are c, s.
-  double best_z2(const Landmark& m, const Pose2& pose, double c, double s, double inv_h2) const;
+  // heading's cosine and sine are c, s, or `cap` when none is below it (a candidate is dropped as soon as
+  // its range error alone reaches the best so far).
+  double best_z2(const Landmark& m, const Pose2& pose, double c, double s, double inv_h2, double cap) const;
   void add_candidate(double x, double y, double heading);
   // outlier + (1 - outlier) * exp(-z^2 / 2) tabulated over z^2 in [0, kMaxZ2): the per-term exp was a
   // sixth of an update. Built on the first prepare() and again only when `outlier` changes.
@@ -281,7 +296,8 @@ bool pose_from_percepts(const LocalizationParams& p, const FieldModel& f, const 
 int sensor_reset(const LocalizationParams& p, const FieldModel& f, const LineDistanceTables& t,
                  const LocalizationPercepts& obs, const PerceptEvaluator& eval, int count, SampleSet* s, Rng* rng,
                  const double* facing = nullptr);
-// Weighted mean and covariance of the best cluster (localization_estimate.cc); `cell` is scratch.
+// Weighted mean and covariance of the best cluster (localization_estimate.cc); `cell` is scratch (sized on the
+// first call, kept between calls).
 void estimate_pose(const LocalizationParams& p, const FieldModel& f, const SampleSet& s, std::vector<double>* cell,
                    LocalizationResult* out);
 
