@@ -58,7 +58,8 @@ def _case(name: str, frame: dict, detail: str) -> Case:
 @suite("localization")
 def cases() -> list[Case]:
     return [_case("localization update, 200 samples, busy frame (core via binding)", busy_frame(),
-                  "motion + 5 lines, 4 corners, 2 posts, 1 beacon per update; the core's own loop: "
+                  "the issue's busier case: motion + 5 lines, 4 corners, 2 posts, 1 beacon per update (more "
+                  "percepts than 99 % of the vision's frames), tracking; the core's own loop: "
                   "cmdash_core_bench localization"),
             _case("localization update, 200 samples, typical frame (core via binding)", typical_frame(),
-                  "motion + 2 lines, 1 corner, 1 beacon per update")]
+                  "about the 90th percentile of the vision's frames: motion + 2 lines, 1 corner, 1 beacon per update")]
