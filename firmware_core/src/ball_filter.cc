@@ -23,15 +23,23 @@ void ball_propagate(BallGaussian* g, double dt, double friction, double q_pos, d
   if (!(dt > 0)) return;
   const double speed = std::hypot(g->x[2], g->x[3]);
   const double k = speed > 0 ? std::fmax(0.0, 1.0 - friction * dt / speed) : 0.0;
-  // Position advances by the mean of the old and new velocity: exact for a constant deceleration
-  // that does not stop within dt.
+  // The mean: position advances by the mean of the old and new velocity, exact for a constant
+  // deceleration that does not stop within dt; a ball that stops within dt moves by its stop distance.
   const double a = 0.5 * dt * (1.0 + k);
   double F[4][4] = {{1, 0, a, 0}, {0, 1, 0, a}, {0, 0, k, 0}, {0, 0, 0, k}};
-  // A ball that stops within dt: no further velocity, and its position moved by the stop distance.
   if (k == 0.0 && speed > 0) {
     const double t_stop = speed / friction;
     F[0][2] = F[1][3] = 0.5 * t_stop;
   }
+  // The covariance: friction takes friction * dt off the speed of every velocity the filter holds
+  // possible, not only off the mean's. Linearised over the velocity's spread (the rms speed
+  // sqrt(|v|^2 + tr P_v) in place of |v|), a ball at rest with an uncertain velocity keeps most of that
+  // uncertainty (it may have been set rolling), while a spread smaller than friction * dt still stops.
+  // At the mean (k) a filter at rest would have its velocity covariance zeroed every step.
+  const double rms = std::sqrt(speed * speed + std::fmax(0.0, g->P[2][2] + g->P[3][3]));
+  const double kc = rms > 0 ? std::fmax(0.0, 1.0 - friction * dt / rms) : 0.0;
+  double G[4][4] = {{1, 0, 0.5 * dt * (1.0 + kc), 0}, {0, 1, 0, 0.5 * dt * (1.0 + kc)}, {0, 0, kc, 0}, {0, 0, 0, kc}};
+  if (kc == 0.0 && speed > 0) G[0][2] = G[1][3] = F[0][2];
   double x[4];
   for (int i = 0; i < 4; ++i) {
     x[i] = 0;
@@ -41,12 +49,12 @@ void ball_propagate(BallGaussian* g, double dt, double friction, double q_pos, d
   for (int i = 0; i < 4; ++i)
     for (int j = 0; j < 4; ++j) {
       FP[i][j] = 0;
-      for (int m = 0; m < 4; ++m) FP[i][j] += F[i][m] * g->P[m][j];
+      for (int m = 0; m < 4; ++m) FP[i][j] += G[i][m] * g->P[m][j];
     }
   for (int i = 0; i < 4; ++i)
     for (int j = 0; j < 4; ++j) {
       P[i][j] = 0;
-      for (int m = 0; m < 4; ++m) P[i][j] += FP[i][m] * F[j][m];
+      for (int m = 0; m < 4; ++m) P[i][j] += FP[i][m] * G[j][m];
     }
   // Continuous white-noise accelerations on velocity (q_vel) and a random walk on position (q_pos).
   const double qv = q_vel * dt, qp = q_pos * dt + q_vel * dt * dt * dt / 3.0, qc = q_vel * dt * dt / 2.0;

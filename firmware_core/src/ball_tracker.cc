@@ -221,7 +221,11 @@ void BallTracker::add_teammate(int player, Role role, bool has_ball, const doubl
     h.t_created = o->t_created;
     h.t_updated = o->t_updated;
     h.updates = o->updates;
-    ball_propagate(&h.g, mate_dt_, params.friction, params.q_pos[0], params.q_vel[0]);
+    // The teammate's readings follow the ball (state 1's position noise), but the slot's velocity is
+    // nothing the robot's camera sees: with state 1's velocity noise, now that friction no longer wipes
+    // a resting ball's velocity spread, the slot would read a roll into the noise of successive reports
+    // of a ball at rest (figure6's p90 40-50 -> 66-81 mm on development seeds 0-4).
+    ball_propagate(&h.g, mate_dt_, params.friction, params.q_pos[0], params.q_vel[2]);
     const bool same_place =
         ball_mahalanobis2(h.g, z, Ca) <= params.contradict_reset_gate * params.contradict_reset_gate;
     if (t_seen > o->t_updated + 1e-9 || !same_place) {

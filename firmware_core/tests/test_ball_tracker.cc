@@ -76,6 +76,27 @@ TEST(BallFilter, RollingFrictionStopsTheBallWhereConstantDecelerationDoes) {
   EXPECT_NEAR(h.x[2], 1000.0, 1e-9);
 }
 
+TEST(BallFilter, ABallAtRestKeepsTheVelocityUncertaintyFrictionCannotRemove) {
+  // At rest with velocity sigma 300 mm/s: friction takes 500 / 30 = 16.7 mm/s off each possible
+  // speed in a step, so most of the spread survives (it may have been set rolling); linearised at the
+  // mean (k = 0) it would be wiped. The mean stays at rest.
+  BallGaussian g = cmdash::ball_at(0, 0, 10.0, 300.0);
+  cmdash::ball_propagate(&g, 1.0 / 30.0, 500.0, 0, 0);
+  EXPECT_EQ(g.x[2], 0.0);
+  EXPECT_GT(g.P[2][2], 0.9 * 300.0 * 300.0);
+  EXPECT_LT(g.P[2][2], 300.0 * 300.0);
+  // The position learns of the possible roll.
+  EXPECT_GT(g.P[0][0], 100.0 + 0.9 * 300.0 * 300.0 / 900.0);
+  // A spread smaller than friction * dt stops within the step.
+  BallGaussian s = cmdash::ball_at(0, 0, 10.0, 5.0);
+  cmdash::ball_propagate(&s, 1.0 / 30.0, 500.0, 0, 0);
+  EXPECT_EQ(s.P[2][2], 0.0);
+  // Under a steady velocity noise the friction bounds the spread: sigma ~ q_vel / (sqrt(2) friction).
+  BallGaussian r = cmdash::ball_at(0, 0, 10.0, 0.0);
+  for (int i = 0; i < 300; ++i) cmdash::ball_propagate(&r, 1.0 / 30.0, 500.0, 0, 2.0e5);
+  EXPECT_NEAR(std::sqrt(r.P[2][2]), 2.0e5 / (std::sqrt(2.0) * 500.0), 40.0);
+}
+
 TEST(BallFilter, UpdatePullsTowardsTheReadingAndShrinksTheCovariance) {
   BallGaussian g = cmdash::ball_at(0, 0, 100.0, 10.0);
   const double z[2] = {100.0, 0.0}, R[2][2] = {{10000.0, 0}, {0, 10000.0}};
