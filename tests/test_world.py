@@ -25,12 +25,19 @@ def _kf_oracle(x, P, dt, a, qp, qv, z, R):
     k = max(0.0, 1 - a * dt / sp) if sp > 0 else 0.0
     h = 0.5 * dt * (1 + k)
     F = np.array([[1, 0, h, 0], [0, 1, 0, h], [0, 0, k, 0], [0, 0, 0, k]], float)
+    # The covariance's friction at the rms speed over the velocity's spread (docs/worldmodel.md).
+    rms = math.sqrt(sp**2 + max(0.0, P[2, 2] + P[3, 3]))
+    kc = max(0.0, 1 - a * dt / rms) if rms > 0 else 0.0
+    hc = 0.5 * dt * (1 + kc)
+    G = np.array([[1, 0, hc, 0], [0, 1, 0, hc], [0, 0, kc, 0], [0, 0, 0, kc]], float)
+    if kc == 0.0 and sp > 0:
+        G[0, 2] = G[1, 3] = 0.5 * sp / a
     Q = np.zeros((4, 4))
     for i in range(2):
         Q[i, i] = qp * dt + qv * dt**3 / 3
         Q[i + 2, i + 2] = qv * dt
         Q[i, i + 2] = Q[i + 2, i] = qv * dt**2 / 2
-    x, P = F @ x, F @ P @ F.T + Q
+    x, P = F @ x, G @ P @ G.T + Q
     H = np.eye(2, 4)
     S = H @ P @ H.T + R
     d = z - H @ x

@@ -14,6 +14,7 @@ const char* select_branch_name(SelectBranch b) {
     case SelectBranch::Teammate: return "teammate";
     case SelectBranch::OwnStale: return "own_stale";
     case SelectBranch::TeammateDoubted: return "teammate_doubted";
+    case SelectBranch::LastKnown: return "last_known";
   }
   return "unknown";
 }
@@ -82,8 +83,40 @@ int confirming_teammate(const BallTracker& tr, int i, const SelectParams& p) {
   return best;
 }
 
-// The best ranked teammate report by the robot's role, ties by the smaller uncertainty: usable ones,
-// or (doubted) any at most teammate_max_age old. -1 when none.
+// The robot's own last sight of the ball: the own vision filter updated last, else the last known
+// one; nullptr when the robot has never seen it.
+const BallHypothesis* own_last_sight(const BallTracker& tr) {
+  const BallHypothesis* best = nullptr;
+  for (int i = 0; i < tr.n; ++i)
+    if (tr.hyp[i].source == BallSource::Vision && (best == nullptr || tr.hyp[i].t_updated > best->t_updated))
+      best = &tr.hyp[i];
+  if (best == nullptr && tr.has_last_known && tr.last_known.source == BallSource::Vision) best = &tr.last_known;
+  return best;
+}
+
+// Squared Mahalanobis distance between two teammate slots' reports.
+double mates_gate2(const BallHypothesis& a, const BallHypothesis& b) {
+  const double C[2][2] = {{b.g.P[0][0], b.g.P[0][1]}, {b.g.P[1][0], b.g.P[1][1]}};
+  return ball_mahalanobis2(a.g, b.g.x, C);
+}
+
+// Whether teammate k loses a conflict: another usable teammate's report disagrees with k's (M > gate)
+// and agrees with the robot's own last sight, while k's does not.
+bool loses_conflict(const BallTracker& tr, int k, const SelectParams& p) {
+  const BallHypothesis* own = own_last_sight(tr);
+  if (own == nullptr) return false;
+  const double g2 = tr.params.gate * tr.params.gate;
+  if (mate_gate2(*own, tr.mates[k]) <= g2) return false;
+  for (int j = 0; j < tr.n_mates; ++j) {
+    if (j == k || !teammate_usable(tr.mates[j], p.teammate_max_age, p.contradicted_max)) continue;
+    if (mates_gate2(tr.mates[k], tr.mates[j]) > g2 && mate_gate2(*own, tr.mates[j]) <= g2) return true;
+  }
+  return false;
+}
+
+// The best ranked teammate report: first not losing a conflict with another teammate over the robot's
+// own last sight, then by the robot's role, ties by the smaller uncertainty: usable ones, or (doubted)
+// any at most teammate_max_age old. -1 when none.
 int best_teammate(const BallTracker& tr, Role own_role, const SelectParams& p, bool doubted) {
   int best = -1, best_rank = 0;
   double best_s = 0;
@@ -91,7 +124,7 @@ int best_teammate(const BallTracker& tr, Role own_role, const SelectParams& p, b
   for (int k = 0; k < tr.n_mates; ++k) {
     const BallHypothesis& h = tr.mates[k];
     if (doubted ? h.age > p.teammate_max_age : !teammate_usable(h, p.teammate_max_age, p.contradicted_max)) continue;
-    const int r = p.rank[own][static_cast<int>(h.role)];
+    const int r = p.rank[own][static_cast<int>(h.role)] + (loses_conflict(tr, k, p) ? kRoleCount : 0);
     const double s = ball_sigma_geo(h.g);
     if (best < 0 || r < best_rank || (r == best_rank && s < best_s)) {
       best = k;
@@ -100,6 +133,20 @@ int best_teammate(const BallTracker& tr, Role own_role, const SelectParams& p, b
     }
   }
   return best;
+}
+
+// Branch 10: the newest of what the robot last knew: the last known own filter, or a teammate report
+// of any age (the later sighting wins).
+Selection last_known(const BallTracker& tr) {
+  int k = -1;
+  for (int j = 0; j < tr.n_mates; ++j)
+    if (k < 0 || tr.mates[j].t_updated > tr.mates[k].t_updated) k = j;
+  if (tr.has_last_known && (k < 0 || tr.last_known.t_updated >= tr.mates[k].t_updated)) {
+    Selection s = pick(SelectBranch::LastKnown, 0);
+    s.last_known = true;
+    return s;
+  }
+  return pick(SelectBranch::LastKnown, k, true);
 }
 
 }  // namespace
@@ -131,11 +178,14 @@ Selection select_ball(const BallTracker& tr, Role own_role, const SelectParams& 
   if (best >= 0) return pick(SelectBranch::Teammate, best, true);
   i = most_certain(tr, BallSource::Vision, true, none);
   if (i >= 0) return pick(SelectBranch::OwnStale, i);
-  return pick(SelectBranch::TeammateDoubted, best_teammate(tr, own_role, p, true), true);
+  const int k = best_teammate(tr, own_role, p, true);
+  if (k >= 0) return pick(SelectBranch::TeammateDoubted, k, true);
+  return last_known(tr);
 }
 
 const BallHypothesis* selected(const BallTracker& tr, const Selection& s) {
   if (s.index < 0) return nullptr;
+  if (s.last_known) return tr.has_last_known ? &tr.last_known : nullptr;
   return s.teammate ? &tr.mates[s.index] : &tr.hyp[s.index];
 }
 

@@ -49,6 +49,7 @@ void BallTracker::reset() {
   n_mates = 0;
   n_prev_mates_ = 0;
   last_seen = -1e300;
+  has_last_known = false;
   t = 0;
   next_id = 1;
 }
@@ -119,13 +120,29 @@ int BallTracker::propagate(double t_now, const BallReading* readings, int n_read
     const int s = static_cast<int>(h.noise) - 1;
     ball_propagate(&h.g, dt, p.friction, p.q_pos[s], p.q_vel[s]);
   }
+  age_last_known(dt, view);
   int deleted = 0;
   for (int i = n - 1; i >= 0; --i)
     if (!(ball_sigma_max(hyp[i].g) <= p.delete_sigma)) {
+      // Past use among the hypotheses, but still what the robot last knew of the ball, if it is the
+      // newest such knowledge.
+      if (!has_last_known || hyp[i].t_updated >= last_known.t_updated) {
+        last_known = hyp[i];
+        has_last_known = true;
+      }
       remove(i);
       ++deleted;
     }
   return deleted;
+}
+
+void BallTracker::age_last_known(double dt, const BallView& view) {
+  if (!has_last_known) return;
+  BallGaussian mean_only = last_known.g;
+  ball_propagate(&mean_only, dt, params.friction, 0.0, 0.0);
+  last_known.noise = classify(mean_only, view);
+  const int s = static_cast<int>(last_known.noise) - 1;
+  ball_propagate(&last_known.g, dt, params.friction, params.q_pos[s], params.q_vel[s]);
 }
 
 int BallTracker::update(const BallReading& r) {
@@ -188,6 +205,7 @@ void BallTracker::kick(const double pose[3], const double disp[2], const double 
 
 void BallTracker::game_manager(double x, double y) {
   n = 0;
+  has_last_known = false;  // one ball, put back at a known point: what was known before is void
   add(BallSource::GameManager, ball_at(x, y, params.replace_sigma, 0.0));
 }
 
@@ -287,7 +305,7 @@ void BallTracker::end_teammates(const BallReading* readings, int n_readings, con
     for (int k = 0; k < n_readings && !agrees; ++k)
       agrees = readings[k].source == BallSource::Vision &&
                ball_mahalanobis2(h.g, readings[k].z, readings[k].R) <= params.gate * params.gate;
-    const int own = check_against_own(&h);
+    const int own = h.age <= params.compare_max_age ? check_against_own(&h) : 0;
     if (own > 0 || agrees) h.disagreed = 0;
     if (own < 0 && dt > 0) h.disagreed += dt;
     if (agrees) {

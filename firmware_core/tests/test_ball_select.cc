@@ -149,8 +149,74 @@ TEST(Table4, StaleOrContradictedTeammatesAreSkipped) {
   const auto d = cmdash::select_ball(tr, Role::Goalie, p);
   EXPECT_EQ(d.branch, SelectBranch::TeammateDoubted);
   EXPECT_EQ(tr.mates[d.index].player, 3);
-  tr.mates[1].age = p.teammate_max_age + 0.1;  // too old even to doubt
-  EXPECT_EQ(branch(tr, Role::Goalie), SelectBranch::None);
+  tr.mates[1].age = p.teammate_max_age + 0.1;  // too old even to doubt: only what was last known
+  const auto l = cmdash::select_ball(tr, Role::Goalie, p);
+  EXPECT_EQ(l.branch, SelectBranch::LastKnown);
+  EXPECT_EQ(tr.mates[l.index].player, 3);  // the later of the two old sightings
+}
+
+TEST(Table4, WithNothingLeftTheRobotActsOnWhatItLastKnew) {
+  const SelectParams p;
+  BallTracker tr;
+  tr.t = 10;
+  for (int i = 0; i < 3; ++i) tr.update(reading(1500, 300, 30.0));
+  // The camera looks away: state 3 grows the filter until Table 1 deletes it.
+  cmdash::BallView away;  // no camera: out of view
+  int steps = 0;
+  while (tr.n > 0 && steps < 3000) tr.propagate(tr.t + 1.0 / 30.0, nullptr, 0, false, away), ++steps;
+  ASSERT_EQ(tr.n, 0);
+  ASSERT_TRUE(tr.has_last_known);
+  const auto s = cmdash::select_ball(tr, Role::Attacker, p);
+  EXPECT_EQ(s.branch, SelectBranch::LastKnown);
+  const cmdash::BallHypothesis* h = cmdash::selected(tr, s);
+  ASSERT_NE(h, nullptr);
+  EXPECT_NEAR(h->g.x[0], 1500.0, 1.0);
+  EXPECT_NEAR(h->g.x[1], 300.0, 1.0);
+  // It keeps ageing: its uncertainty grows past the deletion limit, and it stays the answer.
+  const double sigma = cmdash::ball_sigma_max(h->g);
+  EXPECT_GT(sigma, tr.params.delete_sigma);
+  for (int i = 0; i < 30; ++i) tr.propagate(tr.t + 1.0 / 30.0, nullptr, 0, false, away);
+  EXPECT_GT(cmdash::ball_sigma_max(tr.last_known.g), sigma);
+  EXPECT_EQ(branch(tr), SelectBranch::LastKnown);
+  // A teammate's later sighting, however old, is newer knowledge ...
+  tr.begin_teammates(0.1);
+  mate(tr, 3, Role::Supporter, -800, 50.0, p.teammate_max_age + 1.0);
+  const auto m = cmdash::select_ball(tr, Role::Attacker, p);
+  EXPECT_EQ(m.branch, SelectBranch::LastKnown);
+  EXPECT_TRUE(m.teammate);
+  // ... any own hypothesis comes first, and the game manager's placement voids what was known.
+  tr.begin_teammates(0.1);
+  tr.update(reading(0, 0, 30.0));
+  EXPECT_EQ(branch(tr), SelectBranch::OwnRecent);
+  tr.game_manager(0, 0);
+  EXPECT_FALSE(tr.has_last_known);
+}
+
+TEST(Table4, OfTwoDisagreeingTeammatesTheOneTheRobotsLastSightAgreesWithComesFirst) {
+  const SelectParams p;
+  BallTracker tr;
+  tr.t = 10;
+  for (int i = 0; i < 3; ++i) tr.update(reading(0, 0, 30.0));  // the robot saw the ball at (0, 0)
+  tr.t = 10 + p.own_trust + 1.0;                              // long ago: past own_recent
+  tr.begin_teammates(0.1);
+  mate(tr, 2, Role::Defender, 100, 60.0);    // agrees with the robot's last sight
+  mate(tr, 3, Role::Supporter, 1200, 40.0);  // an attacker's first choice, and claiming the smaller sigma
+  auto s = cmdash::select_ball(tr, Role::Attacker, p);
+  EXPECT_EQ(s.branch, SelectBranch::Teammate);
+  EXPECT_EQ(tr.mates[s.index].player, 2);
+  // When they agree with each other there is no conflict: the role ranking decides.
+  tr.begin_teammates(0.1);
+  mate(tr, 2, Role::Defender, 100, 60.0);
+  mate(tr, 3, Role::Supporter, 150, 40.0);
+  s = cmdash::select_ball(tr, Role::Attacker, p);
+  EXPECT_EQ(tr.mates[s.index].player, 3);
+  // Without any own sight nothing tells two disagreeing teammates apart: the role ranking decides.
+  BallTracker blind;
+  blind.t = 10;
+  mate(blind, 2, Role::Defender, 100, 60.0);
+  mate(blind, 3, Role::Supporter, 1200, 40.0);
+  s = cmdash::select_ball(blind, Role::Attacker, p);
+  EXPECT_EQ(blind.mates[s.index].player, 3);
 }
 
 TEST(Table4, ATeammateTheCameraCaughtReportingTheBallElsewhereIsSkipped) {

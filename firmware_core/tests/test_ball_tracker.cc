@@ -445,6 +445,37 @@ TEST(Sources, ATeammateReportingTheBallElsewhereThanTheCameraTracksItDisagreesUn
   EXPECT_TRUE(cmdash::teammate_usable(tr.mates[0], 3.0, 0.3));
 }
 
+TEST(Sources, AnOldTeammateSightingIsNotComparedWithTheCamerasTrack) {
+  // Brought back 2 s, the own filter's velocity spread would let any report agree (or a late report of
+  // a ball that moved since disagree): neither the disagreement nor its clearing counts it.
+  Scene sc;
+  BallTracker tr;
+  const double C[2][2] = {{2500, 0}, {0, 2500}}, wrong[2] = {-1500, 900}, right[2] = {1500, 10};
+  const BallReading r = reading(1500, 0, 30.0);
+  track_ball(&tr, 1500, 0, 3);
+  const double old_age = tr.params.compare_max_age + 1.0;
+  tr.t += 0.1;
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Supporter, true, wrong, C, old_age);
+  tr.update(r);
+  tr.end_teammates(&r, 1, sc.view(), 0.1);
+  EXPECT_EQ(tr.mates[0].disagreed, 0.0);
+  // A fresh one far off disagrees ...
+  tr.t += 0.1;
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Supporter, true, wrong, C, 0.1);
+  tr.update(r);
+  tr.end_teammates(&r, 1, sc.view(), 0.1);
+  EXPECT_NEAR(tr.mates[0].disagreed, 0.1, 1e-9);
+  // ... and an old one at the ball's place does not clear it.
+  tr.t += 0.1;
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Supporter, true, right, C, old_age);
+  tr.update(r);
+  tr.end_teammates(nullptr, 0, sc.view(), 0.1);
+  EXPECT_NEAR(tr.mates[0].disagreed, 0.1, 1e-9);
+}
+
 TEST(Sources, OneFalseBallReadingDoesNotMakeATeammateDisagree) {
   Scene sc;
   BallTracker tr;

@@ -19,7 +19,15 @@
 //   9 TeammateDoubted nothing else: a report at most `teammate_max_age` old that the robot's camera
 //                    contradicted, best ranked (a doubted report still says roughly where the ball is;
 //                    nothing says nothing).
-//   0 None           nothing to act on.
+//  10 LastKnown      nothing else: what the robot last knew, the newest of the own filter Table 1
+//                    deleted last (aged since, its uncertainty growing) and any teammate report older
+//                    than `teammate_max_age`.
+//   0 None           nothing to act on (the robot has never known where the ball is).
+//
+// Among teammates (branches 7 and 9; in 6 the teammate must agree with the own filter already), two usable teammates whose reports disagree (M > gate): the one
+// that agrees with the robot's own last sight of the ball (the own vision filter updated last, or the
+// last known one) is ranked first, before the role ranking: there is one ball, and the robot's own
+// camera is the judge the messages lack (they carry no localization confidence).
 #pragma once
 
 #include "cmdash/ball_tracker.h"
@@ -28,7 +36,7 @@ namespace cmdash {
 
 enum class SelectBranch : int {
   None = 0, Possession, SeenRecently, Kick, KickFailed, GameManager, OwnRecent, Teammate, OwnStale,
-  TeammateDoubted
+  TeammateDoubted, LastKnown
 };
 const char* select_branch_name(SelectBranch b);
 
@@ -52,6 +60,7 @@ struct Selection {
   SelectBranch branch = SelectBranch::None;
   int index = -1;          // into tracker.hyp, or tracker.mates when teammate
   bool teammate = false;
+  bool last_known = false; // tracker.last_known (index 0)
 };
 
 // Table 4 at the tracker's current time (tracker.t).

@@ -49,6 +49,10 @@ struct BallTrackerParams {
   double contradict_reset_gate = 3.0;  // a teammate report this far (Mahalanobis) from its slot restarts the slot
   double contradict_reset_mm = 500.0;  // ... and one this far (mm) from it clears the slot's contradiction
   int tracked_updates = 3;  // an own vision filter updated this often is a tracked ball (not one false ball)
+  // A teammate's sighting is compared with the robot's own track (disagreed, and its clearing) only
+  // when at most this old (s): brought back further, the own filter's velocity spread (~280 mm/s while
+  // visible) would let any report agree.
+  double compare_max_age = 1.0;
 };
 
 struct BallHypothesis {
@@ -96,6 +100,11 @@ class BallTracker {
   BallHypothesis mates[kMaxTeammates];
   int n_mates = 0;
   double last_seen = -1e300;   // s, last vision update of an own filter
+  // What the robot last knew (Table 1 deleted it as past use): the most recently confirmed own filter
+  // that Table 1 deleted, propagated since with the noise of its state. Not in the bank (never gated,
+  // never updated); Table 4 falls back to it only when nothing else is left.
+  BallHypothesis last_known;
+  bool has_last_known = false;
   double t = 0;                // s, time of the last propagate()
   int next_id = 1;
 
@@ -104,6 +113,8 @@ class BallTracker {
   // Table 1 to time t_now (s): readings are this frame's (their gating decides Visible), possession
   // the robot's belief. Returns the number of filters deleted.
   int propagate(double t_now, const BallReading* readings, int n_readings, bool possession, const BallView& view);
+  // Brings `last_known` to the tracker's time (called by propagate()).
+  void age_last_known(double dt, const BallView& view);
   // Table 2 for one reading: returns the index of the filter updated or created (-1 when the bank is
   // full of more certain filters than the new one).
   int update(const BallReading& r);
