@@ -305,3 +305,26 @@ def test_the_baseline_takes_each_teammate_sighting_once():
         pxx.append(wm.baseline()[1][0][0])
     assert pxx[1] > pxx[0]   # the repeat is no new reading: the filter only propagates
     assert pxx[2] < pxx[1]   # a new sighting updates it
+
+
+# ---- the sweep over seeds (the results table) ----
+
+def test_sweep_parses_seed_ranges_and_counts_ties_at_the_ceiling_apart():
+    from cmdash_tools.world.sweep import parse_seeds, tally
+
+    assert parse_seeds("300-303") == [300, 301, 302, 303]
+    assert parse_seeds("0,2-3,9") == [0, 2, 3, 9]
+
+    def row(ours, base, better):
+        return {"ball": {"within_300": ours}, "baseline": {"within_300": base},
+                "better_than_baseline": {"median": better, "p90": better, "within_300": ours > base}}
+
+    t = tally([row(1.0, 1.0, True), row(0.9, 0.8, False), row(0.95, 1.0, True)])
+    assert t == {"seeds": 3, "median": 2, "p90": 2, "within_300": 1, "within_300_tie_at_1": 1}
+
+
+def test_sweep_rows_are_what_eval_worldmodel_scores():
+    from cmdash_tools.world.sweep import run
+
+    sc = synth_scenario("figure6", 7)
+    assert run("figure6", 7) == score(sc, track(sc)["steps"])
