@@ -328,3 +328,27 @@ def test_sweep_rows_are_what_eval_worldmodel_scores():
 
     sc = synth_scenario("figure6", 7)
     assert run("figure6", 7) == score(sc, track(sc)["steps"])
+
+
+def test_with_every_filter_deleted_the_world_model_answers_what_it_last_knew():
+    cam = load_camera()
+    intr = np.array([cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy], float)
+    T = np.ascontiguousarray(camera_pose(240.0, 0.3, 0.0, x=60.0))
+    none8, none9, none4 = np.zeros((0, 8)), np.zeros((0, 9)), np.zeros((0, 4))
+    wm = _core.WorldModel()
+    for k in range(5):   # the ball seen 1 m ahead
+        wm.step(k / 30.0, np.zeros(3), None, intr, T, np.array([1000.0, 0.0]), none8, False, -1, None, none9, none4)
+    # The robot turns its back on it (out of view: state 3) until Table 1 deletes the filter.
+    back = np.array([0.0, 0.0, math.pi])
+    k = 5
+    while any(h["source"] != "teammate" and not h.get("last_known") for h in wm.hypotheses()) and k < 3000:
+        wm.step(k / 30.0, back, None, intr, T, None, none8, False, -1, None, none9, none4)
+        k += 1
+    assert k < 3000
+    sel = wm.selection()
+    assert sel["branch"] == "last_known"
+    h = sel["hypothesis"]
+    assert np.hypot(h["state"][0] - 1000.0, h["state"][1]) < 50.0
+    assert math.sqrt(max(np.linalg.eigvalsh(np.array(h["cov"])[:2, :2]))) > 1000.0
+    # Listed with the hypotheses, so the chosen ball is one of them.
+    assert [x["id"] for x in wm.hypotheses() if x.get("last_known")] == [h["id"]]

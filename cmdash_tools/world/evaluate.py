@@ -67,7 +67,7 @@ def score(sc: Scenario, world_steps: list) -> dict:
                   "within_300": ours["within_300"] > base["within_300"]}
     return {"kind": sc.extra.get("kind"), "seed": sc.extra.get("seed"), "ball": ours, "baseline": base,
             "better_than_baseline": better, "chosen_sources": source_changes(world_steps),
-            "max_hypotheses": max((sum(h["source"] != "teammate" for h in w["hypotheses"]) for w in world_steps), default=0)}
+            "max_hypotheses": max((sum(h["source"] != "teammate" and not h.get("last_known") for h in w["hypotheses"]) for w in world_steps), default=0)}
 
 
 # ---- figures ----

@@ -79,6 +79,8 @@ def _hyp_json(h: dict) -> dict:
     d = {"id": h["id"], "source": h["source"], "state": h["state"], "cov": h["cov"], "noise": h["noise"]}
     if h["source"] == "teammate":
         d["player"] = h["player"]
+    if h.get("last_known"):
+        d["last_known"] = True   # Table 4's branch 10: deleted by Table 1, what the robot last knew
     return d
 
 

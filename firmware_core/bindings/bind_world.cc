@@ -280,9 +280,17 @@ void bind_world(nb::module_& m) {
              nb::list l;
              for (int i = 0; i < w.tracker.n; ++i) l.append(hypothesis(w.tracker.hyp[i]));
              for (int i = 0; i < w.tracker.n_mates; ++i) l.append(hypothesis(w.tracker.mates[i]));
+             // Table 4's branch 10 chose what the robot last knew: listed so that the chosen ball is
+             // always one of the hypotheses (it is not in the bank: Table 1 deleted it).
+             if (w.selection.last_known && w.tracker.has_last_known) {
+               nb::dict d = hypothesis(w.tracker.last_known);
+               d["last_known"] = true;
+               l.append(d);
+             }
              return l;
            },
-           "Own filters, then the teammate slots: dicts id, source, state, cov, noise, ...")
+           "Own filters, then the teammate slots, then (when Table 4 chose it) the last known filter: dicts "
+           "id, source, state, cov, noise, ...")
       .def("selection",
            [](const cmdash::WorldModel& w) -> nb::object {
              const cmdash::BallHypothesis* h = cmdash::selected(w.tracker, w.selection);
