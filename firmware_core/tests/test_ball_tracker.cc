@@ -76,6 +76,27 @@ TEST(BallFilter, RollingFrictionStopsTheBallWhereConstantDecelerationDoes) {
   EXPECT_NEAR(h.x[2], 1000.0, 1e-9);
 }
 
+TEST(BallFilter, ABallAtRestKeepsTheVelocityUncertaintyFrictionCannotRemove) {
+  // At rest with velocity sigma 300 mm/s: friction takes 500 / 30 = 16.7 mm/s off each possible
+  // speed in a step, so most of the spread survives (it may have been set rolling); linearised at the
+  // mean (k = 0) it would be wiped. The mean stays at rest.
+  BallGaussian g = cmdash::ball_at(0, 0, 10.0, 300.0);
+  cmdash::ball_propagate(&g, 1.0 / 30.0, 500.0, 0, 0);
+  EXPECT_EQ(g.x[2], 0.0);
+  EXPECT_GT(g.P[2][2], 0.9 * 300.0 * 300.0);
+  EXPECT_LT(g.P[2][2], 300.0 * 300.0);
+  // The position learns of the possible roll.
+  EXPECT_GT(g.P[0][0], 100.0 + 0.9 * 300.0 * 300.0 / 900.0);
+  // A spread smaller than friction * dt stops within the step.
+  BallGaussian s = cmdash::ball_at(0, 0, 10.0, 5.0);
+  cmdash::ball_propagate(&s, 1.0 / 30.0, 500.0, 0, 0);
+  EXPECT_EQ(s.P[2][2], 0.0);
+  // Under a steady velocity noise the friction bounds the spread: sigma ~ q_vel / (sqrt(2) friction).
+  BallGaussian r = cmdash::ball_at(0, 0, 10.0, 0.0);
+  for (int i = 0; i < 300; ++i) cmdash::ball_propagate(&r, 1.0 / 30.0, 500.0, 0, 2.0e5);
+  EXPECT_NEAR(std::sqrt(r.P[2][2]), 2.0e5 / (std::sqrt(2.0) * 500.0), 40.0);
+}
+
 TEST(BallFilter, UpdatePullsTowardsTheReadingAndShrinksTheCovariance) {
   BallGaussian g = cmdash::ball_at(0, 0, 100.0, 10.0);
   const double z[2] = {100.0, 0.0}, R[2][2] = {{10000.0, 0}, {0, 10000.0}};
@@ -422,6 +443,37 @@ TEST(Sources, ATeammateReportingTheBallElsewhereThanTheCameraTracksItDisagreesUn
   tr.end_teammates(&r, 1, sc.view(), 0.1);
   EXPECT_EQ(tr.mates[0].disagreed, 0.0);
   EXPECT_TRUE(cmdash::teammate_usable(tr.mates[0], 3.0, 0.3));
+}
+
+TEST(Sources, AnOldTeammateSightingIsNotComparedWithTheCamerasTrack) {
+  // Brought back 2 s, the own filter's velocity spread would let any report agree (or a late report of
+  // a ball that moved since disagree): neither the disagreement nor its clearing counts it.
+  Scene sc;
+  BallTracker tr;
+  const double C[2][2] = {{2500, 0}, {0, 2500}}, wrong[2] = {-1500, 900}, right[2] = {1500, 10};
+  const BallReading r = reading(1500, 0, 30.0);
+  track_ball(&tr, 1500, 0, 3);
+  const double old_age = tr.params.compare_max_age + 1.0;
+  tr.t += 0.1;
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Supporter, true, wrong, C, old_age);
+  tr.update(r);
+  tr.end_teammates(&r, 1, sc.view(), 0.1);
+  EXPECT_EQ(tr.mates[0].disagreed, 0.0);
+  // A fresh one far off disagrees ...
+  tr.t += 0.1;
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Supporter, true, wrong, C, 0.1);
+  tr.update(r);
+  tr.end_teammates(&r, 1, sc.view(), 0.1);
+  EXPECT_NEAR(tr.mates[0].disagreed, 0.1, 1e-9);
+  // ... and an old one at the ball's place does not clear it.
+  tr.t += 0.1;
+  tr.begin_teammates(0.1);
+  tr.add_teammate(2, cmdash::Role::Supporter, true, right, C, old_age);
+  tr.update(r);
+  tr.end_teammates(nullptr, 0, sc.view(), 0.1);
+  EXPECT_NEAR(tr.mates[0].disagreed, 0.1, 1e-9);
 }
 
 TEST(Sources, OneFalseBallReadingDoesNotMakeATeammateDisagree) {
