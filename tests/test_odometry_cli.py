@@ -21,7 +21,8 @@ def warmup(tmp_path_factory):
     res = run_cli(["synth", "warmup", d / "w.json", "--seed", 1, "--json"])
     assert res.exit_code == 0, res.stderr
     s = json.loads(res.stdout)
-    assert s["truth"] == str(d / "w.truth.json") and s["runs"] == 12
+    # The plan: three max-speed runs a direction (18), four translations, two double turns.
+    assert s["truth"] == str(d / "w.truth.json") and s["runs"] == 24 and s["max_speed_repeats"] == 3
     return d / "w.json"
 
 
@@ -139,17 +140,48 @@ def test_no_max_speed_runs_is_partial(warmup, tmp_path):
 
 
 def test_robot_never_moved(warmup, tmp_path):
-    def edit(d):
-        r = d["runs"][2]           # the max-speed run to the left
+    def freeze(r):
         x0 = r["truth"][0]
         r["truth"] = [[s[0], x0[1], x0[2], x0[3]] for s in r["truth"]]
+
+    def edit_one(d):
+        freeze(d["runs"][2])       # the first max-speed run to the left; two more follow (runs 14 and 20)
+
+    res, p, out = _bad(warmup, tmp_path, edit_one)
+    assert res.exit_code == 0, res.stderr
+    s = json.loads(res.stdout)
+    assert s["excluded_runs"][0]["run"] == 2 and "never moved" in s["excluded_runs"][0]["reason"]
+    truth = _load(warmup.with_name("w.truth.json"))["max_speed"]["left"]
+    assert "max_speed.left" not in s["missing"] and abs(s["max_speed"]["left"] / truth - 1) < 0.03
+    out.rename(tmp_path / "one")
+
+    def edit(d):
+        for r in d["runs"]:
+            if r["kind"] == "max_speed" and r["direction"] == "left":
+                freeze(r)
     res, p, out = _bad(warmup, tmp_path, edit)
     assert res.exit_code == 0
     s = json.loads(res.stdout)
-    assert s["excluded_runs"][0]["run"] == 2 and "never moved" in s["missing"]["max_speed.left"]
+    assert [e["run"] for e in s["excluded_runs"]] == [2, 14, 20] and "never moved" in s["missing"]["max_speed.left"]
     assert s["max_speed"]["right"] is not None
     out.rename(tmp_path / "partial")
     _assert_error(*_bad(warmup, tmp_path, edit, "--strict"), "run 2", "never moved")
+
+
+def test_one_run_per_direction_is_accepted(tmp_path):
+    """A warm-up with one max-speed run a direction (the old plan) still fits; its max speeds' intervals
+    carry the run-to-run variation that one run cannot measure, so they are wider than with three."""
+    width = {}
+    for n in (1, 3):
+        w = tmp_path / f"w{n}.json"
+        res = run_cli(["synth", "warmup", w, "--seed", 4, "--repeats", n, "--json"])
+        assert res.exit_code == 0 and json.loads(res.stdout)["runs"] == 6 * n + 6, res.stderr
+        res = run_cli(["fit", "odometry", w, "-o", tmp_path / f"t{n}", "--json"])
+        assert res.exit_code == 0, res.stderr
+        s = json.loads(res.stdout)
+        assert s["missing"] == {} and s["max_speed_wander"]["dof"] == 6 * (n - 1)
+        width[n] = np.median([(hi - lo) / s["max_speed"][d] for d, (lo, hi) in s["interval"]["max_speed"].items()])
+    assert width[1] > 1.3 * width[3]
 
 
 def test_bad_files(tmp_path):

@@ -96,7 +96,7 @@ def test_no_sideways_or_rotate_runs():
 
 
 def test_robot_that_never_moved():
-    w, _ = _sim(0)
+    w, _ = simulate_warmup(0, repeats=1)     # one max-speed run a direction: freezing one loses its direction
     runs = list(w.runs)
     for i in (0, 6):   # the forward max-speed run and the forward translate run
         r = runs[i]

@@ -18,8 +18,22 @@ def test_deterministic_and_valid():
     assert tc != ta
     back = parse_warmup(a.to_json())          # what the writer writes, the reader accepts
     kinds = [r.kind for r in back.runs]
-    assert kinds.count("max_speed") == 6 and kinds.count("translate") == 4 and kinds.count("rotate") == 2
+    assert kinds.count("max_speed") == 18 and kinds.count("translate") == 4 and kinds.count("rotate") == 2
     assert {r.direction for r in back.runs if r.kind == "max_speed"} == set(DIRECTIONS)
+    assert [r.direction for r in back.runs[12:]] == 2 * list(DIRECTIONS)
+
+
+def test_repeated_max_speed_runs_come_last():
+    """The extra rounds of max-speed runs follow the one-run plan, which they leave as it was; the realised
+    speed per direction is the runs' travel over their summed durations."""
+    one, t1 = simulate_warmup(6, repeats=1)
+    three, t3 = simulate_warmup(6, repeats=3)
+    assert len(one.runs) == 12 and len(three.runs) == 24
+    assert all(np.array_equal(a.truth, b.truth) for a, b in zip(one.runs, three.runs[:12]))
+    for d in DIRECTIONS:
+        assert len(t1.realised_runs[d]) == 1 and len(t3.realised_runs[d]) == 3
+        assert t1.realised[d] == pytest.approx(t3.realised_runs[d][0], rel=1e-12)
+        assert t3.realised[d] == pytest.approx(np.mean(t3.realised_runs[d]), rel=1e-12)   # equal durations
 
 
 def test_hidden_errors_are_drawn_away_from_zero():

@@ -13,17 +13,19 @@ from .groups import fit, synth
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Draws the robot's hidden errors and the noise.")
 @click.option("--case", type=click.Choice(["normal", "strong"]), default="normal", show_default=True,
               help="strong: a strafe turn of 0.2-0.6 rad/s at full strafe, 0.3 s ramps, 3 mm sway, 5 mm camera noise.")
+@click.option("--repeats", type=click.IntRange(1, 20), default=3, show_default=True,
+              help="Max-speed runs per direction (3 pins the max speeds' run-to-run jitter well under 1 %).")
 @force_option
 @json_option
 @run_command
-def synth_warmup_cmd(out, seed, case, force, as_json):
+def synth_warmup_cmd(out, seed, case, repeats, force, as_json):
     """Simulate the warm-up runs of an ERS-7 with hidden odometry errors.
 
     Writes OUT (cmdash-warmup/1) and the hidden truth beside it (OUT.truth.json, which the fit never reads).
     """
     from ..odometry.workflow import simulate
 
-    s = simulate(out, seed, force, case=case)
+    s = simulate(out, seed, force, case=case, repeats=repeats)
     emit(s, as_json, f"wrote {s['runs']} warm-up runs ({s['samples']} truth samples) to {s['warmup']}, "
                      f"hidden truth to {s['truth']}")
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..io.warmup import DIRECTIONS, Run, Warmup
 from .quality import check_truth, loose_warnings, run_to_run_variation, saturated, turn_rate_bound
+from .speeds import combine_max_speeds
 from .trajectory import Track, body_progress, local_slope, make_track, max_excursion, path_travel, relative_twist, \
     rest_pose, robust_mean
 
@@ -77,6 +78,8 @@ class MaxSpeedRun:
     steady_speed: float | None = None   # the steady part's line alone (speed is the whole run's when whole_run)
     steady_sigma: float | None = None
     whole_run: bool = False
+    span: float | None = None           # s: the time `speed` averages the robot's wandering speed over
+    meas_sigma: float | None = None     # speed's error from the camera alone (rest poses, or the line's residuals)
 
 
 @dataclass
@@ -105,6 +108,7 @@ class OdometryFit:
     excluded: list              # {"run": i, "reason": ...}
     warnings: list
     run_to_run: float | None = None   # relative speed variation between runs beyond their own noise
+    speed_wander: dict | None = None  # what the max speeds' run-to-run wander was taken from (speeds.py)
 
     def summary(self) -> dict:
         """The `fit odometry --json` figures (docs/odometry.md): values, uncertainties, what is missing."""
@@ -122,7 +126,7 @@ class OdometryFit:
                                 "strafe_turn": self.strafe_turn.sigma},
                 "interval": {"max_speed": ci(self.max_speed), "scale": ci(self.scale),
                              "strafe_turn": self.strafe_turn.interval, "level": 0.95},
-                "run_to_run": self.run_to_run,
+                "run_to_run": self.run_to_run, "max_speed_wander": self.speed_wander,
                 "accel": vals(self.accel), "missing": dict(self.missing), "excluded_runs": list(self.excluded),
                 "warnings": list(self.warnings)}
 
@@ -283,11 +287,14 @@ def analyse_max_speed(run: Run, command_starts_at_zero: bool = False, track: Tra
     slope, icpt, r = huber_line(t[sel], s[sel])
     out.steady = (float(ta), float(tb))
     out.speed, out.intercept = slope, icpt
-    out.sigma = max(hac_slope_se(t[sel], r), block_slope_se(t[sel], s[sel]))
+    hac = hac_slope_se(t[sel], r)
+    out.sigma = max(hac, block_slope_se(t[sel], s[sel]))
     out.steady_speed, out.steady_sigma = out.speed, out.sigma
+    out.span, out.meas_sigma = float(tb - ta), float(hac)
     whole = _whole_run_speed(run, track, s, out.sigma, tb - ta)
     if whole is not None:
-        out.speed, out.sigma = whole
+        out.speed, out.sigma, out.meas_sigma = whole
+        out.span = float(run.duration)
         out.whole_run = True
     resid = 1.4826 * float(np.median(np.abs(r)))
     if command_starts_at_zero:
@@ -298,9 +305,9 @@ def analyse_max_speed(run: Run, command_starts_at_zero: bool = False, track: Tra
 
 
 def _whole_run_speed(run: Run, track: Track, s: np.ndarray, sigma_steady: float,
-                     steady_s: float) -> tuple[float, float] | None:
-    """The speed from the whole run, rest to rest: travel / duration, with its standard error; None when
-    the record does not stand still at both ends.
+                     steady_s: float) -> tuple[float, float, float] | None:
+    """The speed from the whole run, rest to rest: travel / duration, with its standard error and the part of
+    it from the rest poses' camera noise alone; None when the record does not stand still at both ends.
 
     The body's response to the command is the same at the start and at the stop (a constant-acceleration
     ramp, a first-order lag: any linear response that settles to the command), so what the ramp up loses
@@ -321,7 +328,7 @@ def _whole_run_speed(run: Run, track: Track, s: np.ndarray, sigma_steady: float,
     if not travel > 0:
         return None
     se = float(np.hypot(sigma_steady * np.sqrt(steady_s / run.duration), sig_rest / run.duration))
-    return float(travel / run.duration), se
+    return float(travel / run.duration), se, float(sig_rest / run.duration)
 
 
 def _still(v_local: np.ndarray, v: float) -> bool:
@@ -409,7 +416,7 @@ def _cap_at_scaled_command(max_speed: dict, max_runs: list, scale: dict) -> None
             continue
         cap = sc.value * float(np.median(cmd))
         if e.value > cap:
-            e.note = (f"capped at scale.{AXIS_OF[d]} x the command ({cap:.4g}); the run read {e.value:.4g}, faster "
+            e.note = (f"{e.note + '; ' if e.note else ''}capped at scale.{AXIS_OF[d]} x the command ({cap:.4g}); the runs read {e.value:.4g}, faster "
                       "than the scaled command: slip")
             e.value = float(cap)
 
@@ -620,14 +627,16 @@ def fit_warmup(w: Warmup) -> OdometryFit:
         scale["theta"] = Estimate(note=missing["scale.theta"])
         strafe = Estimate(note=missing["strafe_turn"])
     scale = {k: scale[k] for k in ("x", "y", "theta")}
+    # The max speeds again, now that the runs' variation is known: the mean over every run at full command,
+    # weighted by length and noise (speeds.py). The first pass above only decided which runs were saturated.
+    by_dir = {d: [a for a in max_runs if a.run.direction == d and a.speed is not None] for d in DIRECTIONS}
+    combined, wander = combine_max_speeds({d: r for d, r in by_dir.items() if r}, rtr,
+                                          lambda v, sg, ids, note: Estimate(v, sg, ids, note))
+    max_speed.update(combined)
     _cap_at_scaled_command(max_speed, max_runs, scale)
-    for e in max_speed.values():
-        # One run's speed is off by the run-to-run variation its own track cannot show.
-        if e.ok and e.sigma is not None and np.isfinite(e.sigma):
-            e.sigma = float(np.hypot(e.sigma, rtr * e.value / np.sqrt(len(e.runs))))
     fit = OdometryFit(max_speed=max_speed, scale=scale, strafe_turn=strafe, accel=accel, max_runs=max_runs,
                       travel_runs=travel_runs, missing=missing, excluded=excluded, warnings=warnings,
-                      run_to_run=float(rtr))
+                      run_to_run=float(rtr), speed_wander=wander)
     fit.warnings += loose_warnings(fit)
     return fit
 

@@ -3,6 +3,7 @@
     python -m cmdash_tools.odometry.sweep --seeds 50            # seeds 0..49: even normal, odd strong coupling
     python -m cmdash_tools.odometry.sweep --seeds 50 --case strong   # every robot strongly coupled
     python -m cmdash_tools.odometry.sweep --seeds 50 --json     # one JSON object on stdout
+    python -m cmdash_tools.odometry.sweep --seeds 50 --repeats 1   # one max-speed run a direction
 
 Targets (issue 14, over robots that include the strong-coupling case): max speeds, scales within 1 %,
 strafe_turn within 5 % of the truth; the truth inside the fit's 95 % interval for at least 90 % of the
@@ -18,7 +19,7 @@ import time
 
 import numpy as np
 
-from ..synth.warmup import simulate_warmup
+from ..synth.warmup import MAX_SPEED_REPEATS, simulate_warmup
 from .fit import fit_warmup
 from .pipeline import default_params, nominal_params
 from .square import square_test
@@ -33,10 +34,10 @@ def case_of(seed: int, case: str) -> str:
     return ("strong" if seed % 2 else "normal") if case == "mixed" else case
 
 
-def evaluate_seed(seed: int, square: bool = True, case: str = "normal") -> dict:
+def evaluate_seed(seed: int, square: bool = True, case: str = "normal", repeats: int = MAX_SPEED_REPEATS) -> dict:
     """Relative errors (%) of every fitted quantity for one simulated robot, whether the truth lies in
-    its 95 % interval, and its square test."""
-    w, truth = simulate_warmup(seed, case=case)
+    its 95 % interval, and its square test. `repeats`: max-speed runs per direction in its warm-up."""
+    w, truth = simulate_warmup(seed, case=case, repeats=repeats)
     fit = fit_warmup(w)
     err, inside = {}, {}
     entries = [(f"max_speed.{d}", e, truth.max_speed[d]) for d, e in fit.max_speed.items()]
@@ -46,8 +47,9 @@ def evaluate_seed(seed: int, square: bool = True, case: str = "normal") -> dict:
         err[name] = np.nan if not e.ok else 100.0 * (e.value / tv - 1.0)
         ci = e.interval
         inside[name] = None if ci is None else bool(ci[0] <= tv <= ci[1])
-    # Against the speed each max-speed run really walked (slip included): the fit's own error, apart from the
-    # slip that one run cannot show. A capped max speed (scale x command) is not the run's: left out.
+    # Against the speed the max-speed runs really walked (slip included; per direction their travel over their
+    # summed durations): the fit's own error, apart from the slip that the runs cannot show. A capped max speed
+    # (scale x command) is not the runs': left out.
     run_err = {f"max_speed.{d}": (np.nan if not e.ok or d not in truth.realised or "capped" in e.note else
                                   100.0 * (e.value / truth.realised[d] - 1.0)) for d, e in fit.max_speed.items()}
     slip = {f"max_speed.{d}": 100.0 * (v / truth.max_speed[d] - 1.0) for d, v in truth.realised.items()}
@@ -64,13 +66,13 @@ def evaluate_seed(seed: int, square: bool = True, case: str = "normal") -> dict:
     return out
 
 
-def sweep(seeds, square: bool = True, log=None, case: str = "mixed") -> dict:
+def sweep(seeds, square: bool = True, log=None, case: str = "mixed", repeats: int = MAX_SPEED_REPEATS) -> dict:
     """Worst cases over `seeds`: the largest |error| per group (%), the smallest square ratios, and the
     share of parameters whose truth lies inside the fit's 95 % interval."""
     rows = []
     for s in seeds:
         t0 = time.perf_counter()
-        rows.append(evaluate_seed(int(s), square, case_of(int(s), case)))
+        rows.append(evaluate_seed(int(s), square, case_of(int(s), case), repeats))
         if log:
             r = rows[-1]
             worst = max(abs(v) for v in r["error_pct"].values())
@@ -97,8 +99,8 @@ def sweep(seeds, square: bool = True, log=None, case: str = "mixed") -> dict:
     vals = [(abs(v), r["seed"], k) for r in rows for k, v in r["run_slip_pct"].items()]
     if vals:
         v, s, k = max(vals)
-        worst["max_speed_run_slip"] = {"error_pct": v, "seed": s, "quantity": k, "note": "how far the run's own speed "
-                                       "was from the robot's max speed (slip): the floor of a one-run fit"}
+        worst["max_speed_run_slip"] = {"error_pct": v, "seed": s, "quantity": k, "note": "how far the runs' own speed "
+                                       "was from the robot's max speed (slip): the floor of a fit of these runs"}
     flags = [v for r in rows for v in r["inside_95"].values()]
     cov = float(np.mean([bool(v) for v in flags])) if flags else float("nan")
     worst["coverage_95"] = {"share": cov, "parameters": len(flags), "target": TARGETS["coverage"],
@@ -130,15 +132,19 @@ def main(argv=None) -> int:
     ap.add_argument("--no-square", action="store_true", help="fit accuracy only")
     ap.add_argument("--case", choices=CASES, default="mixed",
                     help="mixed: odd seeds strongly coupled (strafe turn up to 0.6 rad/s at full strafe)")
+    ap.add_argument("--repeats", type=int, default=MAX_SPEED_REPEATS,
+                    help="max-speed runs per direction in each warm-up (1: the old one-run plan)")
     ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
     a = ap.parse_args(argv)
+    if a.repeats < 1:
+        ap.error("--repeats must be at least 1")
     res = sweep(range(a.start, a.start + a.seeds), not a.no_square, log=lambda m: print(m, file=sys.stderr),
-                case=a.case)
+                case=a.case, repeats=a.repeats)
     if a.json:
         print(json.dumps(res, default=float))
         return 0
     print(f"{res['seeds']} simulated robots (seeds {a.start}..{a.start + a.seeds - 1}; {res['cases']['normal']} "
-          f"normal, {res['cases']['strong']} strongly coupled); worst cases:")
+          f"normal, {res['cases']['strong']} strongly coupled; {a.repeats} max-speed runs a direction); worst cases:")
     for k, v in res["worst"].items():
         if k == "coverage_95":
             print(f"  {k:24s} truth inside the 95 % interval for {100 * v['share']:.1f} % of {v['parameters']} "
@@ -150,11 +156,11 @@ def main(argv=None) -> int:
                   f"noise-free worst x{v['worst_noise_free_ratio']:.1f})  "
                   f"target >= x{v['target']:g}: {'met' if v['met'] else 'NOT MET'}")
         elif k == "max_speed_vs_run":
-            print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']}; against the speed the run "
+            print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']}; against the speed the runs "
                   "really walked, slip included)")
         elif k == "max_speed_run_slip":
-            print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']}; the run's own speed against "
-                  "the robot's max speed: the floor of a one-run fit)")
+            print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']}; the runs' own speed against "
+                  "the robot's max speed: the floor of a fit of these runs)")
         elif v["error_pct"] is None:
             print(f"  {k:24s} missing in seed {v['seed']} ({v['quantity']})  NOT MET")
         else:

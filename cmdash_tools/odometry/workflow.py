@@ -18,7 +18,7 @@ from ..errors import DataError
 from ..io.atomic import check_output
 from ..io.tables import BundleWriter, dataset_hash, load_bundle
 from ..io.warmup import load_warmup, read_truth, truth_path_for, write_truth, write_warmup
-from ..synth.warmup import RobotTruth, simulate_warmup
+from ..synth.warmup import MAX_SPEED_REPEATS, RobotTruth, simulate_warmup
 from . import square as square_mod
 from .fit import OdometryFit, fit_warmup
 from .pipeline import ACCEL_NAMES, INDEX, MAX_NAMES, PARAM_NAMES, SCALE_NAMES, as_dict, default_params, \
@@ -29,17 +29,20 @@ FIT_FORMAT = "cmdash-odometry-fit/1"
 REQUIRED = [f"max_speed.{d}" for d in MAX_NAMES] + [f"scale.{a}" for a in SCALE_NAMES] + ["strafe_turn"]
 
 
-def simulate(out: str | Path, seed: int, force: bool = False, case: str = "normal") -> dict:
+def simulate(out: str | Path, seed: int, force: bool = False, case: str = "normal",
+             repeats: int = MAX_SPEED_REPEATS) -> dict:
     """Write a simulated warm-up to `out` and its hidden truth to OUT.truth.json; returns a summary.
-    `case`: "normal" or "strong" (strong strafe coupling; synth.warmup.RobotTruth.draw)."""
+    `case`: "normal" or "strong" (strong strafe coupling; synth.warmup.RobotTruth.draw). `repeats`:
+    max-speed runs per direction (synth.warmup.warmup_plan)."""
     out = Path(out)
     tpath = truth_path_for(out)
     check_output(out, force)
     check_output(tpath, force)
-    w, truth = simulate_warmup(seed, case=case)
+    w, truth = simulate_warmup(seed, case=case, repeats=repeats)
     write_truth(tpath, truth.to_json(), force=True)
     write_warmup(out, w, force=True)
     return {"warmup": str(out), "truth": str(tpath), "seed": int(seed), "case": case, "runs": len(w.runs),
+            "max_speed_repeats": int(repeats),
             "samples": int(sum(len(r.truth) for r in w.runs))}
 
 

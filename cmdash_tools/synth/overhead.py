@@ -657,7 +657,7 @@ def clean_warmup(seed: int):
     truth = RobotTruth.draw(seed)
     truth.camera = {"hz": 30.0, "sigma_mm": 0.0, "sigma_rad": 0.0, "dropout": 0.0, "burst_per_run": 0.0,
                     "outlier": 0.0}
-    w, t = simulate_warmup(seed, truth)
+    w, t = simulate_warmup(seed, truth, repeats=1)
     return w, t.to_json()
 
 

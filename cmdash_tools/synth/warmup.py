@@ -49,9 +49,11 @@ class RobotTruth:
     camera: dict = field(default_factory=lambda: {"hz": 30.0, "sigma_mm": 3.0, "sigma_rad": 0.01,
                                                   "dropout": 0.02, "burst_per_run": 0.3, "outlier": 0.005})
     case: str = "normal"            # "normal" or "strong" (strong strafe coupling; see draw)
-    # Per direction, the speed its max-speed run of the warm-up really walked, slip included (travel along
-    # the body axis / the command's duration; positive): what a fit of that one run can at best recover.
+    # Per direction, the speed its max-speed runs of the warm-up really walked, slip included (travel along
+    # the body axis / the commands' durations, summed over the runs; positive): what a fit of those runs can
+    # at best recover.
     realised: dict = field(default_factory=dict)
+    realised_runs: dict = field(default_factory=dict)   # per direction, each max-speed run's own
 
     @property
     def max_speed(self) -> dict:
@@ -261,19 +263,31 @@ def simulate_run(truth: RobotTruth, command, duration: float, start_pose, rng: n
     return out[keep]
 
 
-def warmup_plan(truth: RobotTruth) -> list[dict]:
-    """The runs a warm-up behaviour makes: six max-speed runs, four 1 m translations, two double turns.
+# Max-speed runs per direction in the warm-up plan. A run's speed is off the robot's max speed by its own
+# slip or run-to-run jitter: +-1 % (uniform, sigma 0.58 %; the simulated slip gives ~0.5 % over a 4 s run of
+# its most slippery robots). The max speed is the mean over runs, whose jitter is sigma / sqrt(n); for 1 %
+# to lie 3 sigma out (the worst of a warm-up's six directions over many robots stays inside) n >= (3 x 0.58)^2
+# = 3.0: three runs a direction.
+MAX_SPEED_REPEATS = 3
+
+
+def warmup_plan(truth: RobotTruth, repeats: int = MAX_SPEED_REPEATS) -> list[dict]:
+    """The runs a warm-up behaviour makes: six max-speed runs, four 1 m translations, two double turns,
+    then `repeats - 1` more rounds of the six max-speed runs (docs/odometry.md, "The warm-up plan").
 
     Translate and rotate runs use half (rotations 40 %) of the walk's range, well clear of saturation,
-    and hold the command until the robot's own odometry (command x time) claims the target.
+    and hold the command until the robot's own odometry (command x time) claims the target. The extra
+    rounds come last, so a warm-up cut short still has every run once.
     """
+    if repeats < 1:
+        raise ValueError(f"repeats must be at least 1, got {repeats}")
     r = truth.walk_range
     plan = []
     max_cmd = {"forward": (r["forward"], 0, 0), "backward": (-r["backward"], 0, 0), "left": (0, r["left"], 0),
                "right": (0, -r["right"], 0), "turn_left": (0, 0, r["turn_left"]),
                "turn_right": (0, 0, -r["turn_right"])}
-    for d in DIRECTIONS:
-        plan.append({"kind": "max_speed", "direction": d, "command": max_cmd[d], "duration": 4.0})
+    max_runs = [{"kind": "max_speed", "direction": d, "command": max_cmd[d], "duration": 4.0} for d in DIRECTIONS]
+    plan += [dict(p) for p in max_runs]
     for d, axis, sign in (("forward", 0, 1), ("backward", 0, -1), ("left", 1, 1), ("right", 1, -1)):
         v = 0.5 * r[d]
         dur = 1000.0 / v
@@ -286,27 +300,39 @@ def warmup_plan(truth: RobotTruth) -> list[dict]:
         dur = 4.0 * math.pi / w
         plan.append({"kind": "rotate", "command": (0.0, 0.0, sign * w), "duration": dur,
                      "target": (0.0, 0.0, sign * 4.0 * math.pi)})
+    for _ in range(repeats - 1):
+        plan += [dict(p) for p in max_runs]
     return plan
 
 
-def simulate_warmup(seed: int, truth: RobotTruth | None = None, case: str = "normal") -> tuple[Warmup, RobotTruth]:
-    """A whole simulated warm-up of the robot drawn from `seed` and `case` (or of `truth`), and its hidden truth."""
+def simulate_warmup(seed: int, truth: RobotTruth | None = None, case: str = "normal",
+                    repeats: int = MAX_SPEED_REPEATS) -> tuple[Warmup, RobotTruth]:
+    """A whole simulated warm-up of the robot drawn from `seed` and `case` (or of `truth`), and its hidden truth.
+
+    `repeats`: max-speed runs per direction (warmup_plan). The first twelve runs do not depend on it.
+    `truth.realised[d]` is the speed the max-speed runs of direction d really walked together (their
+    body-frame travel over their summed durations, slip included); `truth.realised_runs[d]` each run's.
+    """
     truth = truth if truth is not None else RobotTruth.draw(seed, case)
     rng = np.random.default_rng([seed, 11])
     runs = []
-    for i, p in enumerate(warmup_plan(truth)):
+    made_by_dir: dict = {}
+    for i, p in enumerate(warmup_plan(truth, repeats)):
         start = (float(rng.uniform(-2000, 2000)), float(rng.uniform(-1200, 1200)), float(rng.uniform(-np.pi, np.pi)))
         made = []
         samples = simulate_run(truth, p["command"], p["duration"], start, rng, travel_out=made)
         if p["kind"] == "max_speed":
             k = {"x": 0, "y": 1, "theta": 2}[{"forward": "x", "backward": "x", "left": "y", "right": "y"}.get(
                 p["direction"], "theta")]
-            truth.realised[p["direction"]] = abs(made[k]) / p["duration"]
+            made_by_dir.setdefault(p["direction"], []).append((abs(made[k]), p["duration"]))
         for c, dec in enumerate((4, 2, 2, 5)):
             samples[:, c] = np.round(samples[:, c], dec)
         runs.append(Run(index=i, kind=p["kind"], command=np.asarray(p["command"], float),
                         target=None if "target" not in p else np.asarray(p["target"], float),
                         duration=float(p["duration"]), truth=samples, direction=p.get("direction")))
+    for d, made in made_by_dir.items():
+        truth.realised[d] = sum(a for a, _ in made) / sum(b for _, b in made)
+        truth.realised_runs[d] = [a / b for a, b in made]
     w = Warmup(walk=f"simulated ERS-7 walk (seed {seed})", runs=runs,
                extra={"truth_source": "overhead camera (simulated)", "time_origin": "command start",
                       "robot": f"sim-{seed}"})
