@@ -2,6 +2,7 @@
 
     python -m tests.independent_sweep --start 200 --seeds 30      # worst errors and 95 % coverage
     python -m tests.independent_sweep --start 200 --seeds 30 --json
+    python -m tests.independent_sweep --start 200 --seeds 30 --repeats 3   # three max-speed runs a direction
 
 The simulator shares nothing with cmdash_tools.synth.warmup; this loop only feeds its documents to the fit
 (parse_warmup + fit_warmup, what `cmdash fit odometry` runs) and compares with its hidden truth. Seeds 0..3
@@ -22,10 +23,10 @@ from cmdash_tools.odometry.fit import fit_warmup
 from .independent_warmup import DIRS, make_strafe_warmup
 
 
-def evaluate(seed: int) -> dict:
+def evaluate(seed: int, repeats: int = 1) -> dict:
     """Relative errors (%) of one robot's fit, whether each truth lies in its 95 % interval, and what the fit
-    excluded or warned about."""
-    doc, robot = make_strafe_warmup(seed)
+    excluded or warned about. `repeats`: max-speed runs per direction."""
+    doc, robot = make_strafe_warmup(seed, repeats)
     fit = fit_warmup(parse_warmup(doc))
     entries = [(f"max_speed.{d}", fit.max_speed[d], robot["max_speed"][d]) for d in DIRS]
     entries += [(f"scale.{a}", fit.scale[a], robot["scale"][a]) for a in ("x", "y", "theta")]
@@ -55,14 +56,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tests.independent_sweep", description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=30)
     ap.add_argument("--start", type=int, default=200)
+    ap.add_argument("--repeats", type=int, default=1, help="max-speed runs per direction (the warm-up plan: 3)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    rows = [evaluate(s) for s in range(a.start, a.start + a.seeds)]
+    rows = [evaluate(s, max(1, a.repeats)) for s in range(a.start, a.start + a.seeds)]
     res = summarise(rows)
     if a.json:
         print(json.dumps({**res, "rows": rows}, default=float))
         return 0
-    print(f"{res['robots']} robots of the other simulator (seeds {a.start}..{a.start + a.seeds - 1}); worst cases:")
+    print(f"{res['robots']} robots of the other simulator (seeds {a.start}..{a.start + a.seeds - 1}; {max(1, a.repeats)} "
+          "max-speed runs a direction); worst cases:")
     for g, w in res["worst"].items():
         print(f"  {g:12s} {w['error_pct']:.2f} % ({w['quantity']}, seed {w['seed']})")
     print(f"  truth inside the 95 % interval for {100 * res['coverage_95']:.1f} % of {res['parameters']} parameters; "

@@ -231,8 +231,11 @@ def simulate_strafe(robot: dict, command, duration: float, start, rng, before=0.
     return out
 
 
-def make_strafe_warmup(seed: int) -> tuple[dict, dict]:
-    """(cmdash-warmup/1 document, truth) of one strongly coupled robot from the other simulator."""
+def make_strafe_warmup(seed: int, repeats: int = 1) -> tuple[dict, dict]:
+    """(cmdash-warmup/1 document, truth) of one strongly coupled robot from the other simulator.
+
+    `repeats`: max-speed runs per direction; the extra rounds come after all other runs (which they leave as
+    they were), each with its own +-1 % jitter."""
     robot = draw_strafe_robot(seed)
     rng = np.random.default_rng([seed, 1415])
     wr = robot["walk_range"]
@@ -252,6 +255,7 @@ def make_strafe_warmup(seed: int) -> tuple[dict, dict]:
         w = sign * 0.4 * wr["turn_left"]
         dur = 4 * np.pi / abs(w)
         plan.append({"kind": "rotate", "command": [0.0, 0.0, w], "duration": dur, "target": [0.0, 0.0, w * dur]})
+    plan += [dict(p) for _ in range(repeats - 1) for p in plan[:len(DIRS)]]
     runs = []
     for p in plan:
         start = (float(rng.uniform(-1500, 1500)), float(rng.uniform(-1000, 1000)), float(rng.uniform(-np.pi, np.pi)))

@@ -52,9 +52,19 @@ def evaluate_seed(seed: int, square: bool = True, case: str = "normal", repeats:
     # (scale x command) is not the runs': left out.
     run_err = {f"max_speed.{d}": (np.nan if not e.ok or d not in truth.realised or "capped" in e.note else
                                   100.0 * (e.value / truth.realised[d] - 1.0)) for d, e in fit.max_speed.items()}
+    # The same in units of the camera's noise alone (the runs' meas_sigma, combined with the fit's weights): an
+    # rms near 1 says the fit's error against the walked speed is the camera's noise, not a bias of the model.
+    run_z = {}
+    for d, e in fit.max_speed.items():
+        used = [a for a in fit.max_runs if a.run.index in e.runs and a.meas_sigma]
+        if e.ok and used and d in truth.realised and "capped" not in e.note:
+            w_ = np.array([1.0 / max(a.sigma, 1e-12) ** 2 if len(used) == 1 else 1.0 / a.span for a in used])
+            w_ /= w_.sum()
+            sd = float(np.sqrt(np.sum((w_ * np.array([a.meas_sigma for a in used])) ** 2)))
+            run_z[f"max_speed.{d}"] = (e.value - truth.realised[d]) / sd
     slip = {f"max_speed.{d}": 100.0 * (v / truth.max_speed[d] - 1.0) for d, v in truth.realised.items()}
     out = {"seed": seed, "case": case, "error_pct": err, "inside_95": inside, "missing": sorted(fit.missing),
-           "warnings": list(fit.warnings), "against_run_pct": run_err,
+           "warnings": list(fit.warnings), "against_run_pct": run_err, "against_run_z": run_z,
            "run_slip_pct": slip}
     if square:
         params, _ = params_from_fit(fit, default_params())
@@ -96,6 +106,11 @@ def sweep(seeds, square: bool = True, log=None, case: str = "mixed", repeats: in
         v, s, k = max(vals)
         worst["max_speed_vs_run"] = {"error_pct": v, "seed": s, "quantity": k, "note": "against the speed the run "
                                      "really walked (its slip included); no target"}
+    z = [v for r in rows for v in r["against_run_z"].values()]
+    if z:
+        worst["max_speed_vs_run_z"] = {"rms": float(np.sqrt(np.mean(np.square(z)))), "mean": float(np.mean(z)),
+                                       "n": len(z), "note": "against the walked speed, in units of the camera's "
+                                       "noise alone: rms ~1 means no model error"}
     vals = [(abs(v), r["seed"], k) for r in rows for k, v in r["run_slip_pct"].items()]
     if vals:
         v, s, k = max(vals)
@@ -158,6 +173,9 @@ def main(argv=None) -> int:
         elif k == "max_speed_vs_run":
             print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']}; against the speed the runs "
                   "really walked, slip included)")
+        elif k == "max_speed_vs_run_z":
+            print(f"  {k:24s} rms {v['rms']:.2f}, mean {v['mean']:+.2f} over {v['n']} max speeds (the error against the "
+                  "walked speed over the camera's noise alone; 1 = no model error)")
         elif k == "max_speed_run_slip":
             print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']}; the runs' own speed against "
                   "the robot's max speed: the floor of a fit of these runs)")
