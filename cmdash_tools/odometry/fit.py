@@ -19,6 +19,7 @@ travel in the robot frame at the run's start.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -404,8 +405,9 @@ def _cap_at_scaled_command(max_speed: dict, max_runs: list, scale: dict) -> None
     """A max speed is at most the scale times the walk's maximum command (the body's limit can only lower
     it: true max = min(scale * command, limit)). A max-speed run that reads faster than that has walked
     with more slip than average; its direction's max speed is then scale * command, which the translate or
-    rotate runs measured over other runs. Its standard error stays the run's own (the body's limit might
-    lie below, the run's interval covers it)."""
+    rotate runs measured over other runs. Its standard error: the larger of the runs' own (the body's limit
+    might lie below, their interval covers it) and the scale's times the command (the value is now the
+    scale's)."""
     for d, e in max_speed.items():
         sc = scale.get(AXIS_OF[d])
         if not (e.ok and sc is not None and sc.ok):
@@ -416,9 +418,33 @@ def _cap_at_scaled_command(max_speed: dict, max_runs: list, scale: dict) -> None
             continue
         cap = sc.value * float(np.median(cmd))
         if e.value > cap:
-            e.note = (f"{e.note + '; ' if e.note else ''}capped at scale.{AXIS_OF[d]} x the command ({cap:.4g}); the runs read {e.value:.4g}, faster "
-                      "than the scaled command: slip")
+            e.note = (f"{e.note + '; ' if e.note else ''}capped at scale.{AXIS_OF[d]} x the command ({cap:.4g}); "
+                      f"the runs read {e.value:.4g}, faster than the scaled command: slip")
             e.value = float(cap)
+            if e.sigma is not None and sc.sigma is not None:
+                e.sigma = float(max(e.sigma, sc.sigma * float(np.median(cmd))))
+
+
+def full_command_runs(w: Warmup, max_runs: list) -> list[Run]:
+    """The translate and rotate runs whose command asks, on one axis only, for at least what that direction's
+    max-speed runs asked (the walk's maximum): their steady stretch measures the max speed as well. Returned
+    as copies that carry the direction (their kind and index stay theirs)."""
+    top = {}
+    for a in max_runs:
+        k = {"x": 0, "y": 1, "theta": 2}[AXIS_OF[a.run.direction]]
+        top[a.run.direction] = max(top.get(a.run.direction, 0.0), abs(float(a.run.command[k])))
+    out = []
+    for r in w.runs:
+        if r.kind not in ("translate", "rotate"):
+            continue
+        axes = np.flatnonzero(np.abs(r.command) > 0)
+        if len(axes) != 1:
+            continue
+        k = int(axes[0])
+        d = (("forward", "backward"), ("left", "right"), ("turn_left", "turn_right"))[k][0 if r.command[k] > 0 else 1]
+        if d in top and abs(float(r.command[k])) >= 0.995 * top[d]:
+            out.append(dataclasses.replace(r, direction=d))
+    return out
 
 
 # --- translate / rotate runs ---------------------------------------------------------------------------
@@ -553,6 +579,12 @@ def fit_warmup(w: Warmup) -> OdometryFit:
         max_runs.append(a)
         if a.problem:
             excluded.append({"run": r.index, "kind": r.kind, "direction": r.direction, "reason": a.problem})
+    for r in full_command_runs(w, max_runs):
+        # A translate or rotate run at the walk's full command is a max-speed run too; if its steady part
+        # cannot be measured it simply adds nothing (it is not excluded: its travel may still serve).
+        a = analyse_max_speed(r, timed, tracks[r.index])
+        if a.problem is None:
+            max_runs.append(a)
     max_speed, accel_dir = {}, {}
     for d in DIRECTIONS:
         good = [a for a in max_runs if a.run.direction == d and a.speed is not None]

@@ -85,9 +85,12 @@ def run_figure(tr: TravelRun, scale: dict, strafe_turn: float):
 
 
 def speed_figure(fit: OdometryFit):
-    fig = new_figure(12.0, 6.5)
-    for k, a in enumerate(fit.max_runs[:12]):
-        ax = fig.add_subplot(2 if len(fit.max_runs) <= 6 else 4, 3, k + 1)
+    # Every max-speed run, six to a row (a warm-up repeats each direction, docs/odometry.md "The warm-up plan").
+    cols = 6 if len(fit.max_runs) > 6 else 3
+    rows = max(1, int(np.ceil(len(fit.max_runs) / cols)))
+    fig = new_figure(2.2 * cols, 2.2 * rows + 0.5)
+    for k, a in enumerate(fit.max_runs):
+        ax = fig.add_subplot(rows, cols, k + 1)
         unit = "rad" if a.run.direction.startswith("turn") else "mm"
         ax.plot(a.t, a.s, ".", ms=2, color="#444444", label="progress")
         if a.speed is not None:
