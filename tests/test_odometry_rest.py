@@ -10,7 +10,7 @@ import pytest
 
 from cmdash_tools.io.warmup import Run, Warmup
 from cmdash_tools.odometry import trajectory
-from cmdash_tools.odometry.fit import analyse_max_speed, fit_warmup
+from cmdash_tools.odometry.fit import SCALED_COMMAND_NOTE, analyse_max_speed, fit_warmup
 from cmdash_tools.synth.warmup import simulate_warmup
 
 
@@ -82,7 +82,7 @@ def test_a_max_speed_run_faster_than_scale_times_command_is_capped():
         runs.append(r)
     f = fit_warmup(Warmup(w.walk, runs, dict(w.extra)))
     e = f.max_speed["forward"]
-    assert "capped" in e.note
+    assert "capped at the scaled command" in e.note           # 15 % is far beyond slip: the bound holds
     assert e.value == pytest.approx(f.scale["x"].value * w.runs[0].command[0], rel=1e-9)
     assert abs(e.value / truth.max_speed["forward"] - 1) < 0.1
 
@@ -90,11 +90,11 @@ def test_a_max_speed_run_faster_than_scale_times_command_is_capped():
 @pytest.mark.parametrize("seed,case", [(0, "normal"), (3, "strong")])
 def test_max_speeds_match_what_the_runs_really_walked(seed, case):
     """The simulator records each max-speed run's realised speed (slip included); the fit recovers it to a
-    fraction of the slip it cannot see (capped directions take the scale's value instead)."""
+    fraction of the slip it cannot see (directions faster than scale x command take in the scale's value)."""
     w, truth = simulate_warmup(seed, case=case)
     f = fit_warmup(w)
     assert set(truth.realised) == set(f.max_speed)
     for d, e in f.max_speed.items():
         assert abs(truth.realised[d] / truth.max_speed[d] - 1) < 0.03, d
-        if "capped" not in e.note:
+        if SCALED_COMMAND_NOTE not in e.note:
             assert abs(e.value / truth.realised[d] - 1) < 0.004, d

@@ -401,13 +401,18 @@ def _combine(values, sigmas, runs) -> Estimate:
     return Estimate(m, se, list(runs))
 
 
+SCALED_COMMAND_NOTE = "faster than the scaled command"
+
+
 def _cap_at_scaled_command(max_speed: dict, max_runs: list, scale: dict) -> None:
     """A max speed is at most the scale times the walk's maximum command (the body's limit can only lower
-    it: true max = min(scale * command, limit)). A max-speed run that reads faster than that has walked
-    with more slip than average; its direction's max speed is then scale * command, which the translate or
-    rotate runs measured over other runs. Its standard error: the larger of the runs' own (the body's limit
-    might lie below, their interval covers it) and the scale's times the command (the value is now the
-    scale's)."""
+    it: true max = min(scale * command, limit)). Runs that read faster than that walked with more slip than
+    average, and the body's limit does not bind below the scaled command (else they would read slower):
+    both then measure scale * command, the runs over their own time and the translate or rotate runs over
+    theirs. The max speed is the two combined by inverse variance (the scaled command's error is the
+    scale's times the command). Runs more than 3 standard errors above it contradict the bound rather than
+    show slip (or an error is unknown): the max speed is then the scaled command, with the larger error.
+    Its `note` says so."""
     for d, e in max_speed.items():
         sc = scale.get(AXIS_OF[d])
         if not (e.ok and sc is not None and sc.ok):
@@ -416,13 +421,26 @@ def _cap_at_scaled_command(max_speed: dict, max_runs: list, scale: dict) -> None
         cmd = [abs(float(a.run.command[k])) for a in max_runs if a.run.index in e.runs]
         if not cmd:
             continue
-        cap = sc.value * float(np.median(cmd))
-        if e.value > cap:
-            e.note = (f"{e.note + '; ' if e.note else ''}capped at scale.{AXIS_OF[d]} x the command ({cap:.4g}); "
-                      f"the runs read {e.value:.4g}, faster than the scaled command: slip")
-            e.value = float(cap)
-            if e.sigma is not None and sc.sigma is not None:
-                e.sigma = float(max(e.sigma, sc.sigma * float(np.median(cmd))))
+        m = float(np.median(cmd))
+        cap = sc.value * m
+        if e.value <= cap:
+            continue
+        note = f"the runs read {e.value:.4g}, {SCALED_COMMAND_NOTE} (scale.{AXIS_OF[d]} x {m:.4g} = {cap:.4g}): slip"
+        known = bool(e.sigma and sc.sigma and np.isfinite(e.sigma) and np.isfinite(sc.sigma))
+        if known and e.value - cap <= 3.0 * np.hypot(e.sigma, sc.sigma * m):
+            value, se = _combine_two(e.value, e.sigma, cap, sc.sigma * m)
+            note += "; combined with it by inverse variance"
+        else:
+            # Far beyond what slip explains (or errors unknown): the runs contradict the physics; the bound holds.
+            value, se = cap, (max(e.sigma, sc.sigma * m) if known else e.sigma)
+            note += "; capped at the scaled command"
+        e.note = f"{e.note}; {note}" if e.note else note
+        e.value, e.sigma = float(value), se
+
+
+def _combine_two(a: float, sa: float, b: float, sb: float) -> tuple[float, float]:
+    wa, wb = 1.0 / sa ** 2, 1.0 / sb ** 2
+    return (wa * a + wb * b) / (wa + wb), float(np.sqrt(1.0 / (wa + wb)))
 
 
 def full_command_runs(w: Warmup, max_runs: list) -> list[Run]:

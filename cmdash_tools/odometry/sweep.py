@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from ..synth.warmup import MAX_SPEED_REPEATS, simulate_warmup
-from .fit import fit_warmup
+from .fit import SCALED_COMMAND_NOTE, fit_warmup
 from .pipeline import default_params, nominal_params
 from .square import square_test
 from .workflow import params_from_fit
@@ -48,16 +48,16 @@ def evaluate_seed(seed: int, square: bool = True, case: str = "normal", repeats:
         ci = e.interval
         inside[name] = None if ci is None else bool(ci[0] <= tv <= ci[1])
     # Against the speed the max-speed runs really walked (slip included; per direction their travel over their
-    # summed durations): the fit's own error, apart from the slip that the runs cannot show. A capped max speed
-    # (scale x command) is not the runs': left out.
-    run_err = {f"max_speed.{d}": (np.nan if not e.ok or d not in truth.realised or "capped" in e.note else
+    # summed durations): the fit's own error, apart from the slip that the runs cannot show. A max speed combined
+    # with scale x command (fit._cap_at_scaled_command) is not the runs' alone: left out.
+    run_err = {f"max_speed.{d}": (np.nan if not e.ok or d not in truth.realised or SCALED_COMMAND_NOTE in e.note else
                                   100.0 * (e.value / truth.realised[d] - 1.0)) for d, e in fit.max_speed.items()}
     # The same in units of the camera's noise alone (the runs' meas_sigma, combined with the fit's weights): an
     # rms near 1 says the fit's error against the walked speed is the camera's noise, not a bias of the model.
     run_z = {}
     for d, e in fit.max_speed.items():
         used = [a for a in fit.max_runs if a.run.index in e.runs and a.meas_sigma]
-        if e.ok and used and d in truth.realised and "capped" not in e.note:
+        if e.ok and used and d in truth.realised and SCALED_COMMAND_NOTE not in e.note:
             w_ = np.array([1.0 / max(a.sigma, 1e-12) ** 2 if len(used) == 1 else 1.0 / a.span for a in used])
             w_ /= w_.sum()
             sd = float(np.sqrt(np.sum((w_ * np.array([a.meas_sigma for a in used])) ** 2)))
