@@ -101,8 +101,10 @@ def speed_figure(fit: OdometryFit):
             ax.plot(tt, a.steady_speed * tt + a.intercept, "-", lw=0.8, color=_COLOURS["measured"],
                     label="steady line")
             how = "rest to rest" if a.whole_run else "steady line"
-            ax.set_title(f"run {a.run.index} {a.run.direction}: {a.speed:.4g} +- {a.sigma:.2g} {unit}/s ({how})",
-                         fontsize=8)
+            # Two lines: six panels a row leave no room for one. The camera's part of the run's error: the
+            # max speed's own error also carries the wander between runs (fit summary, "Max speeds").
+            cam = f"camera +-{a.meas_sigma:.2g}, " if a.meas_sigma is not None else ""
+            ax.set_title(f"run {a.run.index} {a.run.direction}: {a.speed:.4g} {unit}/s\n({cam}{how})", fontsize=7)
         else:
             ax.set_title(f"run {a.run.index} {a.run.direction}: excluded", fontsize=8)
         ax.set_xlabel("t (s)", fontsize=7)
