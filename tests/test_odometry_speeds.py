@@ -9,7 +9,7 @@ import pytest
 
 from cmdash_tools.io.warmup import DIRECTIONS, Warmup
 from cmdash_tools.odometry.fit import Estimate, fit_warmup
-from cmdash_tools.odometry.speeds import combine_max_speeds, slip_variance
+from cmdash_tools.odometry.speeds import combine_max_speeds, slip_variance, t975
 from cmdash_tools.synth.warmup import simulate_warmup
 
 
@@ -44,9 +44,15 @@ def test_pooled_wander_is_recovered():
         ses += [out[d].sigma / truth[d] for d in DIRECTIONS]
     assert np.mean(qs) == pytest.approx(q, rel=0.1)
     z = np.array(errs) / np.array(ses)
-    # q is estimated from 12 degrees of freedom, so z is Student-t like: sd sqrt(12 / 10), 95 % inside +-2.18.
-    assert np.std(z) == pytest.approx(np.sqrt(12 / 10), abs=0.08) and abs(np.mean(z)) < 0.1
-    assert 0.9 <= np.mean(np.abs(z) <= 1.96) <= 0.96
+    # q is estimated from 12 degrees of freedom; the standard error is widened to the Student-t interval's.
+    assert np.std(z) == pytest.approx(1.0, abs=0.08) and abs(np.mean(z)) < 0.1
+    assert 0.93 <= np.mean(np.abs(z) <= 1.96) <= 0.97
+
+
+def test_t_quantile():
+    assert t975(3) == pytest.approx(3.182, rel=1e-2)
+    for dof, t in ((6, 2.447), (12, 2.179), (30, 2.042), (1000, 1.962)):
+        assert t975(dof) == pytest.approx(t, rel=2e-3)
 
 
 def test_longer_runs_weigh_more():

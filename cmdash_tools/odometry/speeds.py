@@ -10,7 +10,9 @@ its runs' speeds with
 
 T_i (s) being the time run i's speed averages the robot's speed over (the duration for a rest-to-rest
 speed, the steady part for a line) and q (relative variance x s) the robot's wander, pooled over every
-direction with repeated runs (the robot, its battery and its carpet are the same in all of them). With too
+direction with repeated runs (the robot, its battery and its carpet are the same in all of them). The
+standard error is scaled by t_0.975(dof) / 1.96, so that value +- 1.96 se is the Student-t interval of a
+mean whose variance was estimated from q's degrees of freedom. With too
 few repeated runs to measure q (one run per direction) each run's error is its own within-run estimate plus
 the run-to-run variation of the translate and rotate runs (fit step 7), and the intervals are wide: they say
 how little one run per direction tells (docs/odometry.md, "Max speeds").
@@ -23,6 +25,15 @@ from __future__ import annotations
 import numpy as np
 
 MIN_SLIP_DOF = 3        # repeated runs (beyond the first of each direction) needed to measure q
+Z95 = 1.959964
+
+
+def t975(dof: int) -> float:
+    """The two-sided 95 % quantile of Student's t with `dof` degrees of freedom (Cornish-Fisher expansion
+    about the normal's; within 1 % for dof >= 3, 0.2 % for dof >= 6)."""
+    z, n = Z95, float(dof)
+    return z + (z ** 3 + z) / (4 * n) + (5 * z ** 5 + 16 * z ** 3 + 3 * z) / (96 * n * n) \
+        + (3 * z ** 7 + 19 * z ** 5 + 17 * z ** 3 - 15 * z) / (384 * n ** 3)
 
 
 def _usable(a) -> bool:
@@ -85,6 +96,9 @@ def combine_max_speeds(by_dir: dict, rtr: float, estimate) -> tuple[dict, dict]:
             out[d] = estimate(float(np.mean(v)), sc, ids, note)
             continue
         value, se = _weighted(v, var)
+        if pooled:
+            # q is estimated from `dof` degrees of freedom: value +- 1.96 se is then the Student-t 95 % interval.
+            se *= t975(dof) / Z95
         out[d] = estimate(value, se, ids, note)
     info = {"q": float(q), "dof": int(dof), "per_run_4s": float(np.sqrt(q / 4.0)),
             "source": "repeated max-speed runs" if pooled else
