@@ -174,8 +174,8 @@ def main(argv=None) -> int:
             print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']}; against the speed the runs "
                   "really walked, slip included)")
         elif k == "max_speed_vs_run_z":
-            print(f"  {k:24s} rms {v['rms']:.2f}, mean {v['mean']:+.2f} over {v['n']} max speeds (the error against the "
-                  "walked speed over the camera's noise alone; 1 = no model error)")
+            print(f"  {k:24s} rms {v['rms']:.2f}, mean {v['mean']:+.2f} over {v['n']} max speeds (the error "
+                  "against the walked speed over the camera's noise alone; 1 = no model error)")
         elif k == "max_speed_run_slip":
             print(f"  {k:24s} {v['error_pct']:.2f} % ({v['quantity']}, seed {v['seed']}; the runs' own speed against "
                   "the robot's max speed: the floor of a fit of these runs)")
