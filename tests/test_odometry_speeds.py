@@ -9,7 +9,7 @@ import pytest
 
 from cmdash_tools.io.warmup import DIRECTIONS, Warmup
 from cmdash_tools.odometry.fit import Estimate, fit_warmup
-from cmdash_tools.odometry.speeds import combine_max_speeds, slip_variance, t975
+from cmdash_tools.odometry.speeds import bound_by_scaled_command, combine_max_speeds, slip_variance, t975
 from cmdash_tools.synth.warmup import simulate_warmup
 
 
@@ -87,17 +87,15 @@ def test_full_command_rotate_run_counts_as_a_max_speed_run():
 def test_runs_slightly_faster_than_the_scaled_command_are_combined_with_it():
     """Runs that read a little above scale x command (slip) and the scaled command both measure the max speed:
     inverse-variance mean. Runs far above it contradict the bound: the bound."""
-    from cmdash_tools.odometry.fit import _cap_at_scaled_command
-
     runs = [types.SimpleNamespace(run=types.SimpleNamespace(index=0, command=np.array([300.0, 0, 0])))]
     scale = {"x": Estimate(1.0, 0.002, [7])}                      # 300 +- 0.6 mm/s
     ms = {"forward": Estimate(301.0, 0.6, [0])}
-    _cap_at_scaled_command(ms, runs, scale)
+    bound_by_scaled_command(ms, runs, scale)
     assert ms["forward"].value == pytest.approx(300.5) and ms["forward"].sigma == pytest.approx(0.6 / np.sqrt(2))
     assert "combined" in ms["forward"].note
     ms = {"forward": Estimate(310.0, 0.6, [0])}
-    _cap_at_scaled_command(ms, runs, scale)
+    bound_by_scaled_command(ms, runs, scale)
     assert ms["forward"].value == pytest.approx(300.0) and "capped" in ms["forward"].note
     ms = {"forward": Estimate(299.0, 0.6, [0])}                   # slower: the body's limit; left alone
-    _cap_at_scaled_command(ms, runs, scale)
+    bound_by_scaled_command(ms, runs, scale)
     assert ms["forward"].value == 299.0 and ms["forward"].note == ""

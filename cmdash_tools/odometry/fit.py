@@ -19,14 +19,13 @@ travel in the robot frame at the run's start.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..io.warmup import DIRECTIONS, Run, Warmup
 from .quality import check_truth, loose_warnings, run_to_run_variation, saturated, turn_rate_bound
-from .speeds import combine_max_speeds
+from .speeds import AXIS_OF, SCALED_COMMAND_NOTE, bound_by_scaled_command, combine_max_speeds, full_command_runs
 from .trajectory import Track, body_progress, local_slope, make_track, max_excursion, path_travel, relative_twist, \
     rest_pose, robust_mean
 
@@ -36,7 +35,6 @@ MIN_STEADY_SAMPLES = 10
 STILL_MM = 25.0           # "never moved": stayed this close to the start ...
 STILL_RAD = 0.08          # ... and turned less than this
 Z95 = 1.959964            # two-sided 95 % of a normal distribution
-AXIS_OF = {"forward": "x", "backward": "x", "left": "y", "right": "y", "turn_left": "theta", "turn_right": "theta"}
 SIGN_OF = {"forward": 1, "backward": -1, "left": 1, "right": -1, "turn_left": 1, "turn_right": -1}
 
 
@@ -401,70 +399,6 @@ def _combine(values, sigmas, runs) -> Estimate:
     return Estimate(m, se, list(runs))
 
 
-SCALED_COMMAND_NOTE = "faster than the scaled command"
-
-
-def _cap_at_scaled_command(max_speed: dict, max_runs: list, scale: dict) -> None:
-    """A max speed is at most the scale times the walk's maximum command (the body's limit can only lower
-    it: true max = min(scale * command, limit)). Runs that read faster than that walked with more slip than
-    average, and the body's limit does not bind below the scaled command (else they would read slower):
-    both then measure scale * command, the runs over their own time and the translate or rotate runs over
-    theirs. The max speed is the two combined by inverse variance (the scaled command's error is the
-    scale's times the command). Runs more than 3 standard errors above it contradict the bound rather than
-    show slip (or an error is unknown): the max speed is then the scaled command, with the larger error.
-    Its `note` says so."""
-    for d, e in max_speed.items():
-        sc = scale.get(AXIS_OF[d])
-        if not (e.ok and sc is not None and sc.ok):
-            continue
-        k = {"x": 0, "y": 1, "theta": 2}[AXIS_OF[d]]
-        cmd = [abs(float(a.run.command[k])) for a in max_runs if a.run.index in e.runs]
-        if not cmd:
-            continue
-        m = float(np.median(cmd))
-        cap = sc.value * m
-        if e.value <= cap:
-            continue
-        note = f"the runs read {e.value:.4g}, {SCALED_COMMAND_NOTE} (scale.{AXIS_OF[d]} x {m:.4g} = {cap:.4g}): slip"
-        known = bool(e.sigma and sc.sigma and np.isfinite(e.sigma) and np.isfinite(sc.sigma))
-        if known and e.value - cap <= 3.0 * np.hypot(e.sigma, sc.sigma * m):
-            value, se = _combine_two(e.value, e.sigma, cap, sc.sigma * m)
-            note += "; combined with it by inverse variance"
-        else:
-            # Far beyond what slip explains (or errors unknown): the runs contradict the physics; the bound holds.
-            value, se = cap, (max(e.sigma, sc.sigma * m) if known else e.sigma)
-            note += "; capped at the scaled command"
-        e.note = f"{e.note}; {note}" if e.note else note
-        e.value, e.sigma = float(value), se
-
-
-def _combine_two(a: float, sa: float, b: float, sb: float) -> tuple[float, float]:
-    wa, wb = 1.0 / sa ** 2, 1.0 / sb ** 2
-    return (wa * a + wb * b) / (wa + wb), float(np.sqrt(1.0 / (wa + wb)))
-
-
-def full_command_runs(w: Warmup, max_runs: list) -> list[Run]:
-    """The translate and rotate runs whose command asks, on one axis only, for at least what that direction's
-    max-speed runs asked (the walk's maximum): their steady stretch measures the max speed as well. Returned
-    as copies that carry the direction (their kind and index stay theirs)."""
-    top = {}
-    for a in max_runs:
-        k = {"x": 0, "y": 1, "theta": 2}[AXIS_OF[a.run.direction]]
-        top[a.run.direction] = max(top.get(a.run.direction, 0.0), abs(float(a.run.command[k])))
-    out = []
-    for r in w.runs:
-        if r.kind not in ("translate", "rotate"):
-            continue
-        axes = np.flatnonzero(np.abs(r.command) > 0)
-        if len(axes) != 1:
-            continue
-        k = int(axes[0])
-        d = (("forward", "backward"), ("left", "right"), ("turn_left", "turn_right"))[k][0 if r.command[k] > 0 else 1]
-        if d in top and abs(float(r.command[k])) >= 0.995 * top[d]:
-            out.append(dataclasses.replace(r, direction=d))
-    return out
-
-
 # --- translate / rotate runs ---------------------------------------------------------------------------
 
 def dense_track(run: Run, track: Track) -> bool:
@@ -683,7 +617,7 @@ def fit_warmup(w: Warmup) -> OdometryFit:
     combined, wander = combine_max_speeds({d: r for d, r in by_dir.items() if r}, rtr,
                                           lambda v, sg, ids, note: Estimate(v, sg, ids, note))
     max_speed.update(combined)
-    _cap_at_scaled_command(max_speed, max_runs, scale)
+    bound_by_scaled_command(max_speed, max_runs, scale)
     fit = OdometryFit(max_speed=max_speed, scale=scale, strafe_turn=strafe, accel=accel, max_runs=max_runs,
                       travel_runs=travel_runs, missing=missing, excluded=excluded, warnings=warnings,
                       run_to_run=float(rtr), speed_wander=wander)

@@ -1,4 +1,7 @@
-"""Max speeds from every max-speed run: the robot's mean speed at full command, weighted by length and noise.
+"""Max speeds from every run at full command: the robot's mean speed there, weighted by length and noise.
+
+Which runs count (full_command_runs), how they combine (combine_max_speeds) and the bound by scale x command
+(bound_by_scaled_command); fit.fit_warmup calls them in that order.
 
 A run's speed (fit.analyse_max_speed) is off the robot's max speed by the camera's noise (the run's
 `meas_sigma`: its rest poses over the duration, or the steady line's residuals) and by how the robot's speed
@@ -22,8 +25,13 @@ Units: speeds mm/s or rad/s (positive magnitudes), times s.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from ..io.warmup import Run, Warmup
+
+AXIS_OF = {"forward": "x", "backward": "x", "left": "y", "right": "y", "turn_left": "theta", "turn_right": "theta"}
 MIN_SLIP_DOF = 3        # repeated runs (beyond the first of each direction) needed to measure q
 Z95 = 1.959964
 
@@ -104,3 +112,67 @@ def combine_max_speeds(by_dir: dict, rtr: float, estimate) -> tuple[dict, dict]:
             "source": "repeated max-speed runs" if pooled else
             "each run's own wander and the translate/rotate runs' variation (too few repeated max-speed runs)"}
     return out, info
+
+
+SCALED_COMMAND_NOTE = "faster than the scaled command"
+
+
+def bound_by_scaled_command(max_speed: dict, max_runs: list, scale: dict) -> None:
+    """A max speed is at most the scale times the walk's maximum command (the body's limit can only lower
+    it: true max = min(scale * command, limit)). Runs that read faster than that walked with more slip than
+    average, and the body's limit does not bind below the scaled command (else they would read slower):
+    both then measure scale * command, the runs over their own time and the translate or rotate runs over
+    theirs. The max speed is the two combined by inverse variance (the scaled command's error is the
+    scale's times the command). Runs more than 3 standard errors above it contradict the bound rather than
+    show slip (or an error is unknown): the max speed is then the scaled command, with the larger error.
+    Its `note` says so."""
+    for d, e in max_speed.items():
+        sc = scale.get(AXIS_OF[d])
+        if not (e.ok and sc is not None and sc.ok):
+            continue
+        k = {"x": 0, "y": 1, "theta": 2}[AXIS_OF[d]]
+        cmd = [abs(float(a.run.command[k])) for a in max_runs if a.run.index in e.runs]
+        if not cmd:
+            continue
+        m = float(np.median(cmd))
+        cap = sc.value * m
+        if e.value <= cap:
+            continue
+        note = f"the runs read {e.value:.4g}, {SCALED_COMMAND_NOTE} (scale.{AXIS_OF[d]} x {m:.4g} = {cap:.4g}): slip"
+        known = bool(e.sigma and sc.sigma and np.isfinite(e.sigma) and np.isfinite(sc.sigma))
+        if known and e.value - cap <= 3.0 * np.hypot(e.sigma, sc.sigma * m):
+            value, se = _combine_two(e.value, e.sigma, cap, sc.sigma * m)
+            note += "; combined with it by inverse variance"
+        else:
+            # Far beyond what slip explains (or errors unknown): the runs contradict the physics; the bound holds.
+            value, se = cap, (max(e.sigma, sc.sigma * m) if known else e.sigma)
+            note += "; capped at the scaled command"
+        e.note = f"{e.note}; {note}" if e.note else note
+        e.value, e.sigma = float(value), se
+
+
+def _combine_two(a: float, sa: float, b: float, sb: float) -> tuple[float, float]:
+    wa, wb = 1.0 / sa ** 2, 1.0 / sb ** 2
+    return (wa * a + wb * b) / (wa + wb), float(np.sqrt(1.0 / (wa + wb)))
+
+
+def full_command_runs(w: Warmup, max_runs: list) -> list[Run]:
+    """The translate and rotate runs whose command asks, on one axis only, for at least what that direction's
+    max-speed runs asked (the walk's maximum): their steady stretch measures the max speed as well. Returned
+    as copies that carry the direction (their kind and index stay theirs)."""
+    top = {}
+    for a in max_runs:
+        k = {"x": 0, "y": 1, "theta": 2}[AXIS_OF[a.run.direction]]
+        top[a.run.direction] = max(top.get(a.run.direction, 0.0), abs(float(a.run.command[k])))
+    out = []
+    for r in w.runs:
+        if r.kind not in ("translate", "rotate"):
+            continue
+        axes = np.flatnonzero(np.abs(r.command) > 0)
+        if len(axes) != 1:
+            continue
+        k = int(axes[0])
+        d = (("forward", "backward"), ("left", "right"), ("turn_left", "turn_right"))[k][0 if r.command[k] > 0 else 1]
+        if d in top and abs(float(r.command[k])) >= 0.995 * top[d]:
+            out.append(dataclasses.replace(r, direction=d))
+    return out

@@ -49,7 +49,7 @@ def evaluate_seed(seed: int, square: bool = True, case: str = "normal", repeats:
         inside[name] = None if ci is None else bool(ci[0] <= tv <= ci[1])
     # Against the speed the max-speed runs really walked (slip included; per direction their travel over their
     # summed durations): the fit's own error, apart from the slip that the runs cannot show. A max speed combined
-    # with scale x command (fit._cap_at_scaled_command) is not the runs' alone: left out.
+    # with scale x command (speeds.bound_by_scaled_command) is not the runs' alone: left out.
     run_err = {f"max_speed.{d}": (np.nan if not e.ok or d not in truth.realised or SCALED_COMMAND_NOTE in e.note else
                                   100.0 * (e.value / truth.realised[d] - 1.0)) for d, e in fit.max_speed.items()}
     # The same in units of the camera's noise alone (the runs' meas_sigma, combined with the fit's weights): an

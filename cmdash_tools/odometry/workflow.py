@@ -142,7 +142,7 @@ def fit_odometry(warmup_path: str | Path, out: str | Path, tables: str | Path | 
 def _run_table(fit: OdometryFit) -> list[dict]:
     rows = []
     for a in fit.max_runs:
-        # A translate or rotate run at full command is analysed as a max-speed run as well (fit.full_command_runs).
+        # A translate or rotate run at full command is analysed as a max-speed run as well (speeds.full_command_runs).
         extra = {} if a.run.kind == "max_speed" else {"analysed_as": "max_speed"}
         rows.append({"run": a.run.index, "kind": a.run.kind, **extra, "direction": a.run.direction, "speed": a.speed,
                      "sigma": a.sigma, "from": "rest to rest" if a.whole_run else "steady line",
