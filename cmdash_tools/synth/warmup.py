@@ -266,8 +266,8 @@ def simulate_run(truth: RobotTruth, command, duration: float, start_pose, rng: n
 # Max-speed runs per direction in the warm-up plan. A run's speed is off the robot's max speed by its own
 # slip or run-to-run jitter: +-1 % (uniform, sigma 0.58 %; the simulated slip gives ~0.5 % over a 4 s run of
 # its most slippery robots). The max speed is the mean over runs, whose jitter is sigma / sqrt(n); for 1 %
-# to lie 3 sigma out (the worst of a warm-up's six directions over many robots stays inside) n >= (3 x 0.58)^2
-# = 3.0: three runs a direction.
+# to lie 3 sigma out (the worst of a warm-up's six directions over many robots stays inside)
+# n >= (3 x 1 / sqrt(3))^2 = 3: three runs a direction.
 MAX_SPEED_REPEATS = 3
 
 
