@@ -25,6 +25,7 @@ import numpy as np
 
 from ..io.warmup import DIRECTIONS, Run, Warmup
 from .quality import check_truth, loose_warnings, run_to_run_variation, saturated, turn_rate_bound
+from .speeds import AXIS_OF, SCALED_COMMAND_NOTE, bound_by_scaled_command, combine_max_speeds, full_command_runs
 from .trajectory import Track, body_progress, local_slope, make_track, max_excursion, path_travel, relative_twist, \
     rest_pose, robust_mean
 
@@ -34,7 +35,6 @@ MIN_STEADY_SAMPLES = 10
 STILL_MM = 25.0           # "never moved": stayed this close to the start ...
 STILL_RAD = 0.08          # ... and turned less than this
 Z95 = 1.959964            # two-sided 95 % of a normal distribution
-AXIS_OF = {"forward": "x", "backward": "x", "left": "y", "right": "y", "turn_left": "theta", "turn_right": "theta"}
 SIGN_OF = {"forward": 1, "backward": -1, "left": 1, "right": -1, "turn_left": 1, "turn_right": -1}
 
 
@@ -77,6 +77,8 @@ class MaxSpeedRun:
     steady_speed: float | None = None   # the steady part's line alone (speed is the whole run's when whole_run)
     steady_sigma: float | None = None
     whole_run: bool = False
+    span: float | None = None           # s: the time `speed` averages the robot's wandering speed over
+    meas_sigma: float | None = None     # speed's error from the camera alone (rest poses, or the line's residuals)
 
 
 @dataclass
@@ -105,6 +107,7 @@ class OdometryFit:
     excluded: list              # {"run": i, "reason": ...}
     warnings: list
     run_to_run: float | None = None   # relative speed variation between runs beyond their own noise
+    speed_wander: dict | None = None  # what the max speeds' run-to-run wander was taken from (speeds.py)
 
     def summary(self) -> dict:
         """The `fit odometry --json` figures (docs/odometry.md): values, uncertainties, what is missing."""
@@ -122,7 +125,7 @@ class OdometryFit:
                                 "strafe_turn": self.strafe_turn.sigma},
                 "interval": {"max_speed": ci(self.max_speed), "scale": ci(self.scale),
                              "strafe_turn": self.strafe_turn.interval, "level": 0.95},
-                "run_to_run": self.run_to_run,
+                "run_to_run": self.run_to_run, "max_speed_wander": self.speed_wander,
                 "accel": vals(self.accel), "missing": dict(self.missing), "excluded_runs": list(self.excluded),
                 "warnings": list(self.warnings)}
 
@@ -283,11 +286,14 @@ def analyse_max_speed(run: Run, command_starts_at_zero: bool = False, track: Tra
     slope, icpt, r = huber_line(t[sel], s[sel])
     out.steady = (float(ta), float(tb))
     out.speed, out.intercept = slope, icpt
-    out.sigma = max(hac_slope_se(t[sel], r), block_slope_se(t[sel], s[sel]))
+    hac = hac_slope_se(t[sel], r)
+    out.sigma = max(hac, block_slope_se(t[sel], s[sel]))
     out.steady_speed, out.steady_sigma = out.speed, out.sigma
+    out.span, out.meas_sigma = float(tb - ta), float(hac)
     whole = _whole_run_speed(run, track, s, out.sigma, tb - ta)
     if whole is not None:
-        out.speed, out.sigma = whole
+        out.speed, out.sigma, out.meas_sigma = whole
+        out.span = float(run.duration)
         out.whole_run = True
     resid = 1.4826 * float(np.median(np.abs(r)))
     if command_starts_at_zero:
@@ -298,9 +304,9 @@ def analyse_max_speed(run: Run, command_starts_at_zero: bool = False, track: Tra
 
 
 def _whole_run_speed(run: Run, track: Track, s: np.ndarray, sigma_steady: float,
-                     steady_s: float) -> tuple[float, float] | None:
-    """The speed from the whole run, rest to rest: travel / duration, with its standard error; None when
-    the record does not stand still at both ends.
+                     steady_s: float) -> tuple[float, float, float] | None:
+    """The speed from the whole run, rest to rest: travel / duration, with its standard error and the part of
+    it from the rest poses' camera noise alone; None when the record does not stand still at both ends.
 
     The body's response to the command is the same at the start and at the stop (a constant-acceleration
     ramp, a first-order lag: any linear response that settles to the command), so what the ramp up loses
@@ -321,7 +327,7 @@ def _whole_run_speed(run: Run, track: Track, s: np.ndarray, sigma_steady: float,
     if not travel > 0:
         return None
     se = float(np.hypot(sigma_steady * np.sqrt(steady_s / run.duration), sig_rest / run.duration))
-    return float(travel / run.duration), se
+    return float(travel / run.duration), se, float(sig_rest / run.duration)
 
 
 def _still(v_local: np.ndarray, v: float) -> bool:
@@ -391,27 +397,6 @@ def _combine(values, sigmas, runs) -> Estimate:
     scatter = float(v.std(ddof=1) / np.sqrt(len(v)))
     se = scatter if not np.isfinite(se) else max(se, scatter)
     return Estimate(m, se, list(runs))
-
-
-def _cap_at_scaled_command(max_speed: dict, max_runs: list, scale: dict) -> None:
-    """A max speed is at most the scale times the walk's maximum command (the body's limit can only lower
-    it: true max = min(scale * command, limit)). A max-speed run that reads faster than that has walked
-    with more slip than average; its direction's max speed is then scale * command, which the translate or
-    rotate runs measured over other runs. Its standard error stays the run's own (the body's limit might
-    lie below, the run's interval covers it)."""
-    for d, e in max_speed.items():
-        sc = scale.get(AXIS_OF[d])
-        if not (e.ok and sc is not None and sc.ok):
-            continue
-        k = {"x": 0, "y": 1, "theta": 2}[AXIS_OF[d]]
-        cmd = [abs(float(a.run.command[k])) for a in max_runs if a.run.index in e.runs]
-        if not cmd:
-            continue
-        cap = sc.value * float(np.median(cmd))
-        if e.value > cap:
-            e.note = (f"capped at scale.{AXIS_OF[d]} x the command ({cap:.4g}); the run read {e.value:.4g}, faster "
-                      "than the scaled command: slip")
-            e.value = float(cap)
 
 
 # --- translate / rotate runs ---------------------------------------------------------------------------
@@ -546,6 +531,12 @@ def fit_warmup(w: Warmup) -> OdometryFit:
         max_runs.append(a)
         if a.problem:
             excluded.append({"run": r.index, "kind": r.kind, "direction": r.direction, "reason": a.problem})
+    for r in full_command_runs(w, max_runs):
+        # A translate or rotate run at the walk's full command is a max-speed run too; if its steady part
+        # cannot be measured it simply adds nothing (it is not excluded: its travel may still serve).
+        a = analyse_max_speed(r, timed, tracks[r.index])
+        if a.problem is None:
+            max_runs.append(a)
     max_speed, accel_dir = {}, {}
     for d in DIRECTIONS:
         good = [a for a in max_runs if a.run.direction == d and a.speed is not None]
@@ -620,14 +611,16 @@ def fit_warmup(w: Warmup) -> OdometryFit:
         scale["theta"] = Estimate(note=missing["scale.theta"])
         strafe = Estimate(note=missing["strafe_turn"])
     scale = {k: scale[k] for k in ("x", "y", "theta")}
-    _cap_at_scaled_command(max_speed, max_runs, scale)
-    for e in max_speed.values():
-        # One run's speed is off by the run-to-run variation its own track cannot show.
-        if e.ok and e.sigma is not None and np.isfinite(e.sigma):
-            e.sigma = float(np.hypot(e.sigma, rtr * e.value / np.sqrt(len(e.runs))))
+    # The max speeds again, now that the runs' variation is known: the mean over every run at full command,
+    # weighted by length and noise (speeds.py). The first pass above only decided which runs were saturated.
+    by_dir = {d: [a for a in max_runs if a.run.direction == d and a.speed is not None] for d in DIRECTIONS}
+    combined, wander = combine_max_speeds({d: r for d, r in by_dir.items() if r}, rtr,
+                                          lambda v, sg, ids, note: Estimate(v, sg, ids, note))
+    max_speed.update(combined)
+    bound_by_scaled_command(max_speed, max_runs, scale)
     fit = OdometryFit(max_speed=max_speed, scale=scale, strafe_turn=strafe, accel=accel, max_runs=max_runs,
                       travel_runs=travel_runs, missing=missing, excluded=excluded, warnings=warnings,
-                      run_to_run=float(rtr))
+                      run_to_run=float(rtr), speed_wander=wander)
     fit.warnings += loose_warnings(fit)
     return fit
 
