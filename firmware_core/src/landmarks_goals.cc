@@ -86,8 +86,9 @@ void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int
 // Whether the ground follows below pixel (u, v): within contact_search_px unnamed pixels and a field
 // line's white (the goal line runs along the posts' front, their base on its outer edge), green. The
 // line's white is at most as many rows as a line_width_mm strip of ground there, along the view (a
-// line crossing the view), and a mixed pixel at each edge: a robot's white in front of a post is taller. A line
-// seen obliquely shows more rows in a column, and its post's base is then missed (docs/landmarks.md).
+// line crossing the view), and a mixed pixel at each edge; or, where it shows more rows (a line seen
+// obliquely), a strip of ground at most line_width_mm wide across its own direction (white_is_line):
+// a robot's white in front of a post is taller and is neither.
 bool LandmarkDetector::carpet_below(int u, int v, const Camera& camera) const {
   int line_rows = 1;
   double gx, gy;
@@ -102,12 +103,55 @@ bool LandmarkDetector::carpet_below(int u, int v, const Camera& camera) const {
   int unnamed = 0, white = 0;
   for (int r = v + 1; r < height_; ++r) {
     const int c = map_->row(r)[u];
-    if (c == classes_.green) return true;
+    if (c == classes_.green) return white <= line_rows || white_is_line(u, v, r - 1, camera);
     if (c == 0 && ++unnamed <= params_.contact_search_px) continue;
-    if (c == classes_.white && ++white <= line_rows) continue;
+    if (c == classes_.white) {
+      ++white;
+      continue;
+    }
     return false;
   }
   return false;
+}
+
+// The white row of column u' at or near row r0 whose next row down is green: the lower edge of a
+// band of white that row r0 of a neighbouring column ends (searched up to `reach` rows either way).
+int LandmarkDetector::white_lower_edge(int u, int r0, int reach) const {
+  if (u < 0 || u >= width_) return -1;
+  for (int d = 0; d <= reach; ++d)
+    for (int r : {r0 + d, r0 - d}) {
+      if (r < 0 || r + 1 >= height_) continue;
+      if (map_->row(r)[u] == classes_.white && map_->row(r + 1)[u] == classes_.green) return r;
+    }
+  return -1;
+}
+
+// Whether the white below a goal's lowest pixel (u, v), down to row e, is a field line's strip:
+// the goal line passes under the post, so its lower edge runs on in the columns beside; through
+// their ground points it gives the line's direction, and across that direction the white must be at
+// most line_width_mm wide on the ground, less a mixed pixel at each edge. The line's direction
+// comes from the image, not from a pose: however obliquely the line is seen, its strip is narrow.
+bool LandmarkDetector::white_is_line(int u, int v, int e, const Camera& camera) const {
+  const int rows = e - v;
+  const int k = 3;  // columns either side: the edge's direction over a few pixels of jagged border
+  const int ea = white_lower_edge(u - k, e, rows * k + 1), eb = white_lower_edge(u + k, e, rows * k + 1);
+  double p[3][2];
+  int n = 0;
+  const int us[3] = {u - k, u, u + k}, es[3] = {ea, e, eb};
+  for (int i = 0; i < 3; ++i) {
+    if (es[i] < 0) continue;
+    if (!camera.ground_point(us[i], es[i] + 0.5, &p[n][0], &p[n][1])) return false;
+    ++n;
+  }
+  if (n < 2 || (ea < 0 && eb < 0)) return false;
+  const double lx = p[n - 1][0] - p[0][0], ly = p[n - 1][1] - p[0][1], ll = std::hypot(lx, ly);
+  if (ll < 1e-6) return false;
+  // The strip's extent across the line: from the goal's lowest pixel's lower border to the white's
+  // lower edge, a pixel in from each (mixed pixels at the line's edges).
+  double tx, ty, bx, by;
+  if (!camera.ground_point(u, v + 1.5, &tx, &ty) || !camera.ground_point(u, e - 0.5, &bx, &by)) return false;
+  const double across = std::fabs((tx - bx) * ly - (ty - by) * lx) / ll;
+  return across <= params_.line_width_mm;
 }
 
 // Whether the first named class below pixel (u, v), past at most contact_search_px unnamed pixels,
@@ -120,6 +164,20 @@ bool LandmarkDetector::ground_colour_below(int u, int v) const {
     return c == classes_.green || c == classes_.white;
   }
   return false;
+}
+
+// How far the goal's outline steps back (rows its lowest pixel rises) within two columns past column
+// u in direction dir: 0 where the goal ends there or the image does.
+int LandmarkDetector::outline_step(const GoalPercept& g, int u, int dir) const {
+  int step = 0;
+  const int b = bottom_[static_cast<std::size_t>(u)];
+  for (int j = 1; j <= 2; ++j) {
+    const int uj = u + j * dir;
+    if (uj < g.bbox[0] || uj > g.bbox[2]) break;
+    const int bj = bottom_[static_cast<std::size_t>(uj)];
+    if (bj >= 0) step = std::max(step, b - bj);
+  }
+  return step;
 }
 
 bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& camera, PostPercept* out) const {
@@ -196,7 +254,25 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   const std::size_t ko = static_cast<std::size_t>(uo);
   const bool goal_out = uo >= g.bbox[0] && uo <= g.bbox[2] && bottom_[ko] >= 0;
   if (!(goal_out && contact_[ko] && bottom_[ko] <= vbase + 1) && !carpet_below(uo, vbase, camera)) return false;
-  const double uc = 0.5 * (p0 + p1), vb = vbase + 0.5;
+  const double vb = vbase + 0.5;
+  // The post's front face is goal_wall_mm wide. A run of lowest columns wider than that at its range
+  // (and a pixel of quantisation each side) is not one post: part of it is a side wall's outer face
+  // seen nearly broadside, receding too slowly to rise a pixel. The post is the run's end where the
+  // outline steps back into the goal's mouth (a depth step: the inner faces and the back wall lie
+  // farther); the outer face recedes smoothly from the other end.
+  double uc = 0.5 * (p0 + p1);
+  double bx, by;
+  if (camera.ground_point(uc, vb, &bx, &by)) {
+    const double r = std::max(std::hypot(bx - camera.T[0][3], by - camera.T[1][3]), 1.0);
+    const double face_px = camera.fx * params_.goal_wall_mm / r;
+    const int lo = std::min(p0, p1), hi = std::max(p0, p1);
+    if (hi - lo + 1 > face_px + 2.0) {
+      const int sl = outline_step(g, lo, -1), sh = outline_step(g, hi, +1);
+      const double half = 0.5 * std::max(face_px - 1.0, 0.0);
+      if (sl > sh) uc = lo + half;
+      else if (sh > sl) uc = hi - half;
+    }
+  }
   // The base on the ground, and, where the post's top is in the image, the top at the goal's height.
   double gx, gy;
   if (!camera.ground_point(uc, vb, &gx, &gy)) return false;

@@ -146,6 +146,9 @@ class LandmarkDetector {
   void find_goal(const Segmenter& seg, const Camera& camera, int cls, LandmarkColor color);
   bool find_post(const GoalPercept& g, bool left, const Camera& camera, PostPercept* out) const;
   bool carpet_below(int u, int v, const Camera& camera) const;
+  bool white_is_line(int u, int v, int e, const Camera& camera) const;
+  int white_lower_edge(int u, int r0, int reach) const;
+  int outline_step(const GoalPercept& g, int u, int dir) const;
   bool ground_colour_below(int u, int v) const;
   int cls_at(double u, double v) const;  // class at the nearest pixel, -1 outside the image
   bool used(int region) const;
