@@ -1,11 +1,15 @@
 """The truth of a rendered frame's goals and beacons (docs/formats.md "Truth and detections";
 rules in docs/synth.md, "Truth").
 
-- `goals`: each goal of which some pixel's centre ray sees a wall. `posts`: its posts whose point
-  (the middle of a side wall's front face at the carpet, `Field.goal_posts`) is in the image and
-  not hidden; `image` its projection, `robot` the ground point. *extra*: `side` ("left": the post
-  at the goal's larger field y), `visible_fraction` (share of the post's front-face centre line,
-  13 points from 0 to 300 mm, in the image and not hidden).
+- `goals`: each goal of which some pixel's centre ray sees a wall. `posts`: its posts whose front
+  end is in view: the foot of the front face's centre line (the post's point, the middle of a side
+  wall's front face at the carpet, `Field.goal_posts`) or of one of the face's two vertical edges
+  in the image and not hidden (from behind the goal line the face is hidden, its edge with the outer
+  face is not); `image` the point's projection, `robot` its ground point. *extra*: `side` ("left":
+  the post at the goal's larger field y), `visible_fraction` (the largest, over those three vertical
+  lines, of the share of 13 points from 0 to 300 mm in the image and not hidden),
+  `face_visible_fraction` (that share for the centre line alone, 0 where its foot is not seen: the
+  rule before issue 16's sixth session, kept to compare).
 - `beacons`: each beacon some of whose band pixels are seen. `bands` top first; `image` the
   projection of the axis point 300 mm up (the band border), `robot` the ground point under the
   axis. *extra*: `visible_fraction` = the smaller of the two bands' visible shares (pixel centres
@@ -69,16 +73,27 @@ class LandmarkTruth:
             if not np.any((render.centre_obj == OBJ_GOAL) & (render.mask == k)):
                 continue
             posts = []
+            inward = np.asarray(g.get("inward", [1.0, 0.0]), float)
+            across = np.array([-inward[1], inward[0]]) * self.field.goal_wall / 2
             for side, p in zip(("left", "right"), self.field.goal_posts(g)):
-                base = np.array([[p[0], p[1], 0.0]])
-                if not self._seen(base)[0]:
+                # The post is the side wall's front end: seen when its front face's centre line or
+                # one of the face's two vertical edges is. From behind the goal line (the carpet
+                # beside the goal) the face itself is hidden, but its edge with the outer face,
+                # goal_wall / 2 from the post's point, shows where the wall ends.
+                shares = []
+                for q in (p, p - across, p + across):
+                    if not self._seen(np.array([[q[0], q[1], 0.0]]))[0]:
+                        shares.append(0.0)
+                        continue
+                    col = np.column_stack([np.full(POST_SAMPLES, q[0]), np.full(POST_SAMPLES, q[1]), hz])
+                    shares.append(max(float(self._seen(col).mean()), 1e-3))
+                frac = max(shares)
+                if frac == 0.0:
                     continue
-                col = np.column_stack([np.full(POST_SAMPLES, p[0]), np.full(POST_SAMPLES, p[1]), hz])
-                frac = float(self._seen(col).mean())
                 pr = self.ft.to_robot(p)[0]
                 uv, _ = self.cam.project(pr[None, :])
                 posts.append({"image": uv[0].tolist(), "robot": pr.tolist(), "side": side,
-                              "visible_fraction": round(frac, 3)})
+                              "visible_fraction": round(frac, 3), "face_visible_fraction": round(shares[0], 3)})
             out.append({"color": colour, "posts": posts})
         return out
 
