@@ -166,16 +166,66 @@ bool LandmarkDetector::ground_colour_below(int u, int v) const {
   return false;
 }
 
+// The goal's nearness in column k: its image height (base and top both in view) or its lowest pixel.
+int LandmarkDetector::outline_metric(std::size_t k, bool extent) const {
+  return extent ? bottom_[k] - top_[k] + 1 : bottom_[k];
+}
+
+// The post's columns p0 (outermost) .. p1 among the goal's nearest ones. The post's front face is
+// goal_wall_mm wide; a run of columns about the nearest with the same lowest row that is wider than
+// that face at its range (and a pixel of quantisation each side) is not one post: part of it is a
+// side wall's face seen nearly broadside, receding too slowly to rise a pixel. The post is then one
+// end of the run: where the image cuts the run's outer end the wall goes on out of view and the post
+// is its inner end; where the goal's outline ends beyond the outer end (the silhouette's edge), the
+// outer end; else the end where the outline steps back farther (into the goal's mouth: the inner
+// faces and the back wall lie deeper), the outer face receding smoothly from the other.
+void LandmarkDetector::post_columns(const GoalPercept& g, int step, int best, bool extent, const Camera& camera, int* p0,
+                                    int* p1) const {
+  (void)best;
+  (void)extent;
+  int lo = std::min(*p0, *p1), hi = std::max(*p0, *p1);
+  int base = -1;
+  for (int u = lo; u <= hi; ++u) base = std::max(base, bottom_[static_cast<std::size_t>(u)]);
+  auto near_best = [&](int u) {
+    if (u < g.bbox[0] || u > g.bbox[2]) return false;
+    const std::size_t k = static_cast<std::size_t>(u);
+    return contact_[k] && bottom_[k] == base;
+  };
+  while (near_best(lo - 1)) --lo;
+  while (near_best(hi + 1)) ++hi;
+  const int um = (*p0 + *p1) / 2;
+  double bx, by;
+  if (!camera.ground_point(um, bottom_[static_cast<std::size_t>(um)] + 0.5, &bx, &by)) return;
+  const double r = std::max(std::hypot(bx - camera.T[0][3], by - camera.T[1][3]), 1.0);
+  const double face_px = camera.fx * params_.goal_wall_mm / r;
+  if (hi - lo + 1 <= face_px + 2.0) return;
+  const int outer = step > 0 ? lo : hi, inner = step > 0 ? hi : lo;
+  const int beyond = outer - step;
+  const bool goal_beyond = beyond >= g.bbox[0] && beyond <= g.bbox[2] && bottom_[static_cast<std::size_t>(beyond)] >= 0;
+  int end = outer;
+  if (outer == 0 || outer == width_ - 1) end = inner;
+  else if (goal_beyond && outline_step(g, inner, step) > outline_step(g, outer, -step)) end = inner;
+  const int n = std::max(1, static_cast<int>(std::lround(face_px)));
+  if (end == outer) {
+    *p0 = outer;
+    *p1 = outer + step * (n - 1);
+  } else {
+    *p1 = inner;
+    *p0 = inner - step * (n - 1);
+  }
+}
+
 // How far the goal's outline steps back (rows its lowest pixel rises) within two columns past column
-// u in direction dir: 0 where the goal ends there or the image does.
+// u in direction dir, over columns where the goal meets the carpet (a robot in front is no step): 0
+// where the goal ends there or the image does.
 int LandmarkDetector::outline_step(const GoalPercept& g, int u, int dir) const {
   int step = 0;
   const int b = bottom_[static_cast<std::size_t>(u)];
   for (int j = 1; j <= 2; ++j) {
     const int uj = u + j * dir;
     if (uj < g.bbox[0] || uj > g.bbox[2]) break;
-    const int bj = bottom_[static_cast<std::size_t>(uj)];
-    if (bj >= 0) step = std::max(step, b - bj);
+    const std::size_t kj = static_cast<std::size_t>(uj);
+    if (bottom_[kj] >= 0 && contact_[kj]) step = std::max(step, b - bottom_[kj]);  // not above a robot
   }
   return step;
 }
@@ -190,7 +240,7 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
     const std::size_t k = static_cast<std::size_t>(u);
     if (bottom_[k] >= 0 && contact_[k] && !top_ok_[k]) extent = false;
   }
-  auto metric = [&](std::size_t k) { return extent ? bottom_[k] - top_[k] + 1 : bottom_[k]; };
+  auto metric = [&](std::size_t k) { return outline_metric(k, extent); };
   // Outwards of a post only the side wall's outer face can show, at most the goal's depth long and
   // receding from the post: the post lies within that depth's image width (at the post's range) of
   // the goal's end. Where the image cuts the goal, its end is out of view and the scan is not bounded.
@@ -220,6 +270,7 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
     }
   }
   if (best < 0) return false;
+  post_columns(g, step, best, extent, camera, &p0, &p1);
   // The base row of the post's columns: the lowest of them.
   int vbase = -1;
   for (int u = std::min(p0, p1); u <= std::max(p0, p1); ++u) vbase = std::max(vbase, bottom_[static_cast<std::size_t>(u)]);
@@ -255,24 +306,7 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   const bool goal_out = uo >= g.bbox[0] && uo <= g.bbox[2] && bottom_[ko] >= 0;
   if (!(goal_out && contact_[ko] && bottom_[ko] <= vbase + 1) && !carpet_below(uo, vbase, camera)) return false;
   const double vb = vbase + 0.5;
-  // The post's front face is goal_wall_mm wide. A run of lowest columns wider than that at its range
-  // (and a pixel of quantisation each side) is not one post: part of it is a side wall's outer face
-  // seen nearly broadside, receding too slowly to rise a pixel. The post is the run's end where the
-  // outline steps back into the goal's mouth (a depth step: the inner faces and the back wall lie
-  // farther); the outer face recedes smoothly from the other end.
-  double uc = 0.5 * (p0 + p1);
-  double bx, by;
-  if (camera.ground_point(uc, vb, &bx, &by)) {
-    const double r = std::max(std::hypot(bx - camera.T[0][3], by - camera.T[1][3]), 1.0);
-    const double face_px = camera.fx * params_.goal_wall_mm / r;
-    const int lo = std::min(p0, p1), hi = std::max(p0, p1);
-    if (hi - lo + 1 > face_px + 2.0) {
-      const int sl = outline_step(g, lo, -1), sh = outline_step(g, hi, +1);
-      const double half = 0.5 * std::max(face_px - 1.0, 0.0);
-      if (sl > sh) uc = lo + half;
-      else if (sh > sl) uc = hi - half;
-    }
-  }
+  const double uc = 0.5 * (p0 + p1);
   // The base on the ground, and, where the post's top is in the image, the top at the goal's height.
   double gx, gy;
   if (!camera.ground_point(uc, vb, &gx, &gy)) return false;

@@ -191,7 +191,9 @@ INSTANTIATE_TEST_SUITE_P(Poses, GoalLine,
                          ::testing::Values(GoalCase{200, 0.05, 0.0, 0.0, 2000, 0},
                                            GoalCase{250, 0.1, 0.35, 0.02, 1500, 700},
                                            GoalCase{180, 0.3, 0.0, 0.0, 600, 400},     // near, the left post
-                                           GoalCase{160, 0.25, 0.0, 0.0, 700, -380}));  // near, the right post
+                                           GoalCase{160, 0.25, 0.0, 0.0, 700, -380},   // near, the right post
+                                           GoalCase{200, 0.2, 1.15, 0.0, 450, 1150},   // beside the goal: the line
+                                           GoalCase{220, 0.2, -1.1, 0.0, 500, -1100}));  // seen obliquely, more rows
 
 // Where two bands meet, blur mixes their colours, and the mixed pixels take any class between them
 // (yellow and pink make orange; sky-blue and pink white): the border is still found.
