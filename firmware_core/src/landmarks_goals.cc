@@ -71,7 +71,11 @@ void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int
   // (keep the nearer, the lower in the image).
   const bool same = fa && fb && std::hypot(a.ground[0] - b.ground[0], a.ground[1] - b.ground[1]) < 0.5 * params_.post_spacing_mm;
   if (same) {
-    g.posts[g.num_posts++] = a.distance <= b.distance ? a : b;
+    // A post stands on the goal line's outer edge; the far end of a side wall seen broadside (its
+    // back corner, on the goal's floor or beyond the carpet) does not: keep the one on the line,
+    // else the nearer.
+    const bool la = on_goal_line(a), lb = on_goal_line(b);
+    g.posts[g.num_posts++] = la != lb ? (la ? a : b) : a.distance <= b.distance ? a : b;
   } else {
     if (fa) g.posts[g.num_posts++] = a;
     if (fb) g.posts[g.num_posts++] = b;
@@ -152,6 +156,16 @@ bool LandmarkDetector::white_is_line(int u, int v, int e, const Camera& camera) 
   if (!camera.ground_point(u, v + 1.5, &tx, &ty) || !camera.ground_point(u, e - 0.5, &bx, &by)) return false;
   const double across = std::fabs((tx - bx) * ly - (ty - by) * lx) / ll;
   return across <= params_.line_width_mm;
+}
+
+// Whether a field line's white lies at a post's foot: in the two rows below its base, under it or
+// beside it (a line seen obliquely passes the post's corner).
+bool LandmarkDetector::on_goal_line(const PostPercept& p) const {
+  const int u = static_cast<int>(std::lround(p.image[0])), v = static_cast<int>(std::lround(p.image[1] + 0.5));
+  for (int r = v; r <= v + 1 && r < height_; ++r)
+    for (int c = std::max(u - 3, 0); c <= std::min(u + 3, width_ - 1); ++c)
+      if (r >= 0 && map_->row(r)[c] == classes_.white) return true;
+  return false;
 }
 
 // Whether the first named class below pixel (u, v), past at most contact_search_px unnamed pixels,

@@ -150,6 +150,7 @@ class LandmarkDetector {
   int white_lower_edge(int u, int r0, int reach) const;
   int outline_step(const GoalPercept& g, int u, int dir) const;
   int outline_metric(std::size_t k, bool extent) const;
+  bool on_goal_line(const PostPercept& p) const;
   void post_columns(const GoalPercept& g, int step, int best, bool extent, const Camera& camera, int* p0, int* p1) const;
   bool ground_colour_below(int u, int v) const;
   int cls_at(double u, double v) const;  // class at the nearest pixel, -1 outside the image
