@@ -268,7 +268,9 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
     if (bottom_[k] < 0 || !contact_[k]) continue;  // hidden (a robot in front) or no goal there
     const int m = metric(k);
     const double rise = std::max(params_.post_rise_px, params_.post_rise_rel * (extent ? best : g.bbox[3] - g.bbox[1] + 1));
-    if (m > best) {
+    // Equal image heights (a pixel of noise at the top) are told apart by the base: the nearer is lower.
+    const bool lower = extent && m == best && p1 >= 0 && std::abs(u - p1) > 1 && bottom_[k] > bottom_[static_cast<std::size_t>(p1)];
+    if (m > best || lower) {
       best = m;
       p0 = p1 = u;
       double gx, gy;
