@@ -13,7 +13,7 @@ import pytest
 from cmdash_tools import _core
 from cmdash_tools.detect.landmarks import detect_landmarks, detector
 from cmdash_tools.detect.robots import core_camera
-from cmdash_tools.evaluate.landmarks import score_beacons, score_posts
+from cmdash_tools.evaluate.landmarks import score_beacons, score_posts, score_posts_face_rule
 from cmdash_tools.io.imageset import load_imageset, read_png
 from cmdash_tools.model import camera_pose, load_camera
 
@@ -123,6 +123,19 @@ def test_scorer_rules():
     # 7 px away: no match.
     det2 = {"goals": [_post(57.1, 80, 1000, 0)], "beacons": []}
     assert score_posts([(truth, det2)])["matched"] == 0
+
+
+def test_face_rule_drops_posts_seen_only_by_their_edge():
+    # A post seen from behind the goal line: its face hidden (face share 0), its edge in view.
+    truth = {"goals": [_post(50, 80, 1000, 0, visible_fraction=1.0, face_visible_fraction=0.0),
+                       _post(120, 80, 1200, 0, color="skyblue", visible_fraction=0.9, face_visible_fraction=0.3)]}
+    det = {"goals": [_post(51, 80, 1010, 0), _post(121, 80, 1210, 0, color="skyblue")]}
+    now = score_posts([(truth, det)])
+    assert (now["true"], now["matched"], now["false_positives"]) == (2, 2, 0)
+    old = score_posts_face_rule([(truth, det)])
+    # Under the old rule the first post is not in the truth (its detection a false post) and the
+    # second is under half in view (its match counts for nothing).
+    assert (old["true"], old["matched"], old["false_positives"]) == (0, 0, 1)
 
 
 def test_detect_and_eval_commands_write_landmarks(small_set, tmp_path):

@@ -108,6 +108,24 @@ def score_posts(pairs) -> dict:
     return _score(pairs, "goals", _posts, lambda t, d: t.get("color") == d.get("color"))
 
 
+def _face_rule(truth):
+    """The truth under the post rule before issue 16's sixth session: a post is in view only where its
+    front face's centre line is (`face_visible_fraction`; docs/synth.md), not where only the face's
+    edge shows (from behind the goal line). Truth without the key is left as it is."""
+    if truth is None or truth.get("goals") is None:
+        return truth
+    goals = [dict(g, posts=[dict(p, visible_fraction=p["face_visible_fraction"]) if "face_visible_fraction" in p else p
+                            for p in g.get("posts") or [] if p.get("face_visible_fraction", 1.0) > 0])
+             for g in truth["goals"]]
+    return dict(truth, goals=goals)
+
+
+def score_posts_face_rule(pairs) -> dict:
+    """score_posts against the truth under the old in-view rule (the face's centre line alone), to
+    compare with the front-end rule the truth now follows."""
+    return score_posts([(_face_rule(t), d) for t, d in pairs])
+
+
 def score_beacons(pairs) -> dict:
     """Beacon figures: those of score_posts and identity_errors."""
     return _score(pairs, "beacons", lambda d: list(d.get("beacons") or []),

@@ -586,7 +586,7 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
     from ..detect.frame import (DETECTIONS_FORMAT, FrameSource, _check_posed, detect_lines, detect_robots,
                                 robot_boxes, robots_available)
     from . import perframe
-    from .landmarks import landmark_targets, score_beacons, score_posts
+    from .landmarks import landmark_targets, score_beacons, score_posts, score_posts_face_rule
     from ..errors import DataError
     from ..io.atomic import atomic_dir, write_json
     from ..io.imageset import load_imageset
@@ -661,7 +661,8 @@ def evaluate_vision(set_path, out_dir, tables=None, masks: bool = False, baselin
                "detections": None if detections is None else str(detections), "baselines": list(baselines),
                "lines": _strip(score_lines(pairs)), "corners": score_corners(pairs),
                "center_circle": score_circle(pairs), "lines_by_width": lines_by_width(pairs),
-               "goal_posts": score_posts(pairs), "beacons": score_beacons(pairs),
+               "goal_posts": score_posts(pairs), "goal_posts_face_rule": score_posts_face_rule(pairs),
+               "beacons": score_beacons(pairs),
                "speed": {} if given is not None else {"line_stage_ms_per_frame": 1000 * t_ours / n,
                                                       "landmark_stage_ms_per_frame": 1000 * t_landmarks / n}}
     if have_robots:
