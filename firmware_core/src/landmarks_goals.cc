@@ -71,7 +71,11 @@ void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int
   // (keep the nearer, the lower in the image).
   const bool same = fa && fb && std::hypot(a.ground[0] - b.ground[0], a.ground[1] - b.ground[1]) < 0.5 * params_.post_spacing_mm;
   if (same) {
-    g.posts[g.num_posts++] = a.distance <= b.distance ? a : b;
+    // A post stands on the goal line's outer edge; the far end of a side wall seen broadside (its
+    // back corner, on the goal's floor or beyond the carpet) does not: keep the one on the line,
+    // else the nearer.
+    const bool la = on_goal_line(a), lb = on_goal_line(b);
+    g.posts[g.num_posts++] = la != lb ? (la ? a : b) : a.distance <= b.distance ? a : b;
   } else {
     if (fa) g.posts[g.num_posts++] = a;
     if (fb) g.posts[g.num_posts++] = b;
@@ -86,8 +90,9 @@ void LandmarkDetector::find_goal(const Segmenter& seg, const Camera& camera, int
 // Whether the ground follows below pixel (u, v): within contact_search_px unnamed pixels and a field
 // line's white (the goal line runs along the posts' front, their base on its outer edge), green. The
 // line's white is at most as many rows as a line_width_mm strip of ground there, along the view (a
-// line crossing the view), and a mixed pixel at each edge: a robot's white in front of a post is taller. A line
-// seen obliquely shows more rows in a column, and its post's base is then missed (docs/landmarks.md).
+// line crossing the view), and a mixed pixel at each edge; or, where it shows more rows (a line seen
+// obliquely), a strip of ground at most line_width_mm wide across its own direction (white_is_line):
+// a robot's white in front of a post is taller and is neither.
 bool LandmarkDetector::carpet_below(int u, int v, const Camera& camera) const {
   int line_rows = 1;
   double gx, gy;
@@ -102,11 +107,64 @@ bool LandmarkDetector::carpet_below(int u, int v, const Camera& camera) const {
   int unnamed = 0, white = 0;
   for (int r = v + 1; r < height_; ++r) {
     const int c = map_->row(r)[u];
-    if (c == classes_.green) return true;
+    if (c == classes_.green) return white <= line_rows || white_is_line(u, v, r - 1, camera);
     if (c == 0 && ++unnamed <= params_.contact_search_px) continue;
-    if (c == classes_.white && ++white <= line_rows) continue;
+    if (c == classes_.white) {
+      ++white;
+      continue;
+    }
     return false;
   }
+  return false;
+}
+
+// The white row of column u' at or near row r0 whose next row down is green: the lower edge of a
+// band of white that row r0 of a neighbouring column ends (searched up to `reach` rows either way).
+int LandmarkDetector::white_lower_edge(int u, int r0, int reach) const {
+  if (u < 0 || u >= width_) return -1;
+  for (int d = 0; d <= reach; ++d)
+    for (int r : {r0 + d, r0 - d}) {
+      if (r < 0 || r + 1 >= height_) continue;
+      if (map_->row(r)[u] == classes_.white && map_->row(r + 1)[u] == classes_.green) return r;
+    }
+  return -1;
+}
+
+// Whether the white below a goal's lowest pixel (u, v), down to row e, is a field line's strip:
+// the goal line passes under the post, so its lower edge runs on in the columns beside; through
+// their ground points it gives the line's direction, and across that direction the white must be at
+// most line_width_mm wide on the ground, less a mixed pixel at each edge. The line's direction
+// comes from the image, not from a pose: however obliquely the line is seen, its strip is narrow.
+bool LandmarkDetector::white_is_line(int u, int v, int e, const Camera& camera) const {
+  const int rows = e - v;
+  const int k = 3;  // columns either side: the edge's direction over a few pixels of jagged border
+  const int ea = white_lower_edge(u - k, e, rows * k + 1), eb = white_lower_edge(u + k, e, rows * k + 1);
+  double p[3][2];
+  int n = 0;
+  const int us[3] = {u - k, u, u + k}, es[3] = {ea, e, eb};
+  for (int i = 0; i < 3; ++i) {
+    if (es[i] < 0) continue;
+    if (!camera.ground_point(us[i], es[i] + 0.5, &p[n][0], &p[n][1])) return false;
+    ++n;
+  }
+  if (n < 2 || (ea < 0 && eb < 0)) return false;
+  const double lx = p[n - 1][0] - p[0][0], ly = p[n - 1][1] - p[0][1], ll = std::hypot(lx, ly);
+  if (ll < 1e-6) return false;
+  // The strip's extent across the line: from the goal's lowest pixel's lower border to the white's
+  // lower edge, a pixel in from each (mixed pixels at the line's edges).
+  double tx, ty, bx, by;
+  if (!camera.ground_point(u, v + 1.5, &tx, &ty) || !camera.ground_point(u, e - 0.5, &bx, &by)) return false;
+  const double across = std::fabs((tx - bx) * ly - (ty - by) * lx) / ll;
+  return across <= params_.line_width_mm;
+}
+
+// Whether a field line's white lies at a post's foot: in the two rows below its base, under it or
+// beside it (a line seen obliquely passes the post's corner).
+bool LandmarkDetector::on_goal_line(const PostPercept& p) const {
+  const int u = static_cast<int>(std::lround(p.image[0])), v = static_cast<int>(std::lround(p.image[1] + 0.5));
+  for (int r = v; r <= v + 1 && r < height_; ++r)
+    for (int c = std::max(u - 3, 0); c <= std::min(u + 3, width_ - 1); ++c)
+      if (r >= 0 && map_->row(r)[c] == classes_.white) return true;
   return false;
 }
 
@@ -122,6 +180,70 @@ bool LandmarkDetector::ground_colour_below(int u, int v) const {
   return false;
 }
 
+// The goal's nearness in column k: its image height (base and top both in view) or its lowest pixel.
+int LandmarkDetector::outline_metric(std::size_t k, bool extent) const {
+  return extent ? bottom_[k] - top_[k] + 1 : bottom_[k];
+}
+
+// The post's columns p0 (outermost) .. p1 among the goal's nearest ones. The post's front face is
+// goal_wall_mm wide; a run of columns about the nearest with the same lowest row that is wider than
+// that face at its range (and a pixel of quantisation each side) is not one post: part of it is a
+// side wall's face seen nearly broadside, receding too slowly to rise a pixel. The post is then one
+// end of the run: where the image cuts the run's outer end the wall goes on out of view and the post
+// is its inner end; where the goal's outline ends beyond the outer end (the silhouette's edge), the
+// outer end; else the end where the outline steps back farther (into the goal's mouth: the inner
+// faces and the back wall lie deeper), the outer face receding smoothly from the other.
+void LandmarkDetector::post_columns(const GoalPercept& g, int step, int best, bool extent, const Camera& camera, int* p0,
+                                    int* p1) const {
+  (void)best;
+  (void)extent;
+  int lo = std::min(*p0, *p1), hi = std::max(*p0, *p1);
+  int base = -1;
+  for (int u = lo; u <= hi; ++u) base = std::max(base, bottom_[static_cast<std::size_t>(u)]);
+  auto near_best = [&](int u) {
+    if (u < g.bbox[0] || u > g.bbox[2]) return false;
+    const std::size_t k = static_cast<std::size_t>(u);
+    return contact_[k] && bottom_[k] == base;
+  };
+  while (near_best(lo - 1)) --lo;
+  while (near_best(hi + 1)) ++hi;
+  const int um = (*p0 + *p1) / 2;
+  double bx, by;
+  if (!camera.ground_point(um, bottom_[static_cast<std::size_t>(um)] + 0.5, &bx, &by)) return;
+  const double r = std::max(std::hypot(bx - camera.T[0][3], by - camera.T[1][3]), 1.0);
+  const double face_px = camera.fx * params_.goal_wall_mm / r;
+  if (hi - lo + 1 <= face_px + 2.0) return;
+  const int outer = step > 0 ? lo : hi, inner = step > 0 ? hi : lo;
+  const int beyond = outer - step;
+  const bool goal_beyond = beyond >= g.bbox[0] && beyond <= g.bbox[2] && bottom_[static_cast<std::size_t>(beyond)] >= 0;
+  int end = outer;
+  if (outer == 0 || outer == width_ - 1) end = inner;
+  else if (goal_beyond && outline_step(g, inner, step) > outline_step(g, outer, -step)) end = inner;
+  const int n = std::max(1, static_cast<int>(std::lround(face_px)));
+  if (end == outer) {
+    *p0 = outer;
+    *p1 = outer + step * (n - 1);
+  } else {
+    *p1 = inner;
+    *p0 = inner - step * (n - 1);
+  }
+}
+
+// How far the goal's outline steps back (rows its lowest pixel rises) within two columns past column
+// u in direction dir, over columns where the goal meets the carpet (a robot in front is no step): 0
+// where the goal ends there or the image does.
+int LandmarkDetector::outline_step(const GoalPercept& g, int u, int dir) const {
+  int step = 0;
+  const int b = bottom_[static_cast<std::size_t>(u)];
+  for (int j = 1; j <= 2; ++j) {
+    const int uj = u + j * dir;
+    if (uj < g.bbox[0] || uj > g.bbox[2]) break;
+    const std::size_t kj = static_cast<std::size_t>(uj);
+    if (bottom_[kj] >= 0 && contact_[kj]) step = std::max(step, b - bottom_[kj]);  // not above a robot
+  }
+  return step;
+}
+
 bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& camera, PostPercept* out) const {
   const int u_begin = left ? g.bbox[0] : g.bbox[2], u_end = left ? g.bbox[2] : g.bbox[0], step = left ? 1 : -1;
   // The post is the goal's nearest part at that end. Where every column's top is in the image, the
@@ -132,7 +254,7 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
     const std::size_t k = static_cast<std::size_t>(u);
     if (bottom_[k] >= 0 && contact_[k] && !top_ok_[k]) extent = false;
   }
-  auto metric = [&](std::size_t k) { return extent ? bottom_[k] - top_[k] + 1 : bottom_[k]; };
+  auto metric = [&](std::size_t k) { return outline_metric(k, extent); };
   // Outwards of a post only the side wall's outer face can show, at most the goal's depth long and
   // receding from the post: the post lies within that depth's image width (at the post's range) of
   // the goal's end. Where the image cuts the goal, its end is out of view and the scan is not bounded.
@@ -146,7 +268,9 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
     if (bottom_[k] < 0 || !contact_[k]) continue;  // hidden (a robot in front) or no goal there
     const int m = metric(k);
     const double rise = std::max(params_.post_rise_px, params_.post_rise_rel * (extent ? best : g.bbox[3] - g.bbox[1] + 1));
-    if (m > best) {
+    // Equal image heights (a pixel of noise at the top) are told apart by the base: the nearer is lower.
+    const bool lower = extent && m == best && p1 >= 0 && std::abs(u - p1) > 1 && bottom_[k] > bottom_[static_cast<std::size_t>(p1)];
+    if (m > best || lower) {
       best = m;
       p0 = p1 = u;
       double gx, gy;
@@ -162,6 +286,7 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
     }
   }
   if (best < 0) return false;
+  post_columns(g, step, best, extent, camera, &p0, &p1);
   // The base row of the post's columns: the lowest of them.
   int vbase = -1;
   for (int u = std::min(p0, p1); u <= std::max(p0, p1); ++u) vbase = std::max(vbase, bottom_[static_cast<std::size_t>(u)]);
@@ -196,7 +321,8 @@ bool LandmarkDetector::find_post(const GoalPercept& g, bool left, const Camera& 
   const std::size_t ko = static_cast<std::size_t>(uo);
   const bool goal_out = uo >= g.bbox[0] && uo <= g.bbox[2] && bottom_[ko] >= 0;
   if (!(goal_out && contact_[ko] && bottom_[ko] <= vbase + 1) && !carpet_below(uo, vbase, camera)) return false;
-  const double uc = 0.5 * (p0 + p1), vb = vbase + 0.5;
+  const double vb = vbase + 0.5;
+  const double uc = 0.5 * (p0 + p1);
   // The base on the ground, and, where the post's top is in the image, the top at the goal's height.
   double gx, gy;
   if (!camera.ground_point(uc, vb, &gx, &gy)) return false;
