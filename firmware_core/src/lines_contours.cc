@@ -66,7 +66,8 @@ void LineDetector::measure_sides(Piece& pc) const {
   // (or, inside a robot's box, two carpet pixels and then the robot's white: a leg beside the line).
   const double len = pc.s1 - pc.s0;
   const int ns = std::max(1, std::min(32, static_cast<int>(len)));
-  int green = 0, voids = 0;
+  constexpr int kHidden = 5;  // a verdict: the carpet is hidden by something standing beside the line
+  int green = 0, voids = 0, hidden = 0;
   for (int k = 0; k < ns; ++k) {
     const double s = pc.s0 + (k + 0.5) * len / ns;
     const double bx = pc.cx + s * pc.tx, by = pc.cy + s * pc.ty;
@@ -83,18 +84,25 @@ void LineDetector::measure_sides(Piece& pc) const {
           // Two carpet pixels and then a robot's white, in its box: the carpet runs up to a leg standing
           // beside the line (a line seen between legs), not into more white of a white object.
           if (r >= 2 && c2 == kWhite && in_box(qx, qy)) break;
+          if (r >= 2 && c2 == kOther) break;  // ...or up to the ball or a robot's colours standing beside it
           verdict = kOther;
         }
       } else if (c == kVoid) {
         verdict = kVoid;
+      } else if (c == kOther) {
+        verdict = kHidden;  // the ball or a robot's colours stand beside the line: its carpet is hidden
       }
       break;
     }
     if (verdict == kGreen) ++green;
     if (verdict == kVoid) ++voids;
+    if (verdict == kHidden) ++hidden;
   }
   pc.voidf = static_cast<float>(voids) / static_cast<float>(ns);
-  pc.green = ns > voids ? static_cast<float>(green) / static_cast<float>(ns - voids) : 0.f;
+  // Hidden samples are not judged (as the merged lines' check does, step 7), unless they are most of the
+  // border: then there is nothing to judge it by, and they count against it.
+  const int judged = 2 * hidden <= ns - voids ? ns - voids - hidden : ns - voids;
+  pc.green = judged > 0 ? static_cast<float>(green) / static_cast<float>(judged) : 0.f;
 }
 
 void LineDetector::split_contour(int ci, const Camera& cam) {

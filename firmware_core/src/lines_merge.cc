@@ -211,6 +211,7 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
           bool run = cde == kGreen;
           for (int r = 1; r < p_.green_run_px && run; ++r) {
             const std::uint8_t c2 = code_at(px + sg * (o + r) * X.nx, py + sg * (o + r) * X.ny);
+            if (r >= 2 && c2 == kOther) break;  // carpet up to the ball or a robot standing beside the line
             run = c2 == kGreen || c2 == kVoid;
           }
           green[side] += run;
@@ -247,26 +248,37 @@ void LineDetector::build_lines(const Camera& cam, const ImageBox* occluders, int
       if (n_in < p_.occluded_fraction * ns) continue;
       // A leg stands upright at one distance: it is as wide at its top as at its foot. A line on the
       // ground widens towards the camera as perspective says: when its two ends' white widths follow the
-      // projected ones (a clear ratio of 1.5 or more), it is a line seen past the robot.
+      // projected ones (a clear ratio of 1.5 or more), it is a line seen past the robot. Each end's white
+      // width is the narrowest of three across its end part: a leg standing beside the line there adds
+      // its own white to some of them, never takes the line's away.
       double wp[2], wm[2];
       bool ok = true;
       for (int e = 0; e < 2 && ok; ++e) {
         const double se = e == 0 ? X.s0 + 0.15 * len : X.s1 - 0.15 * len;
         const double px = se * X.tx + X.c * X.nx, py = se * X.ty + X.c * X.ny;
         ok = projected_line_width(cam, px, py, X.tx, X.ty, p_.line_width_mm, &wp[e]);
-        int run[2] = {0, 0};  // white from the centre line outwards, each side
-        for (int side = 0; side < 2 && ok; ++side) {
-          const double sg = side == 0 ? 1.0 : -1.0;
-          while (run[side] < 64 &&
-                 code_at(px + sg * (run[side] + 1) * X.nx, py + sg * (run[side] + 1) * X.ny) == kWhite)
-            ++run[side];
+        wm[e] = 1e9;
+        for (int k = -1; k <= 1 && ok; ++k) {
+          const double sk = se + (e == 0 ? 1.0 : -1.0) * 0.1 * k * len;
+          const double qx = sk * X.tx + X.c * X.nx, qy = sk * X.ty + X.c * X.ny;
+          int run[2] = {0, 0};  // white from the centre line outwards, each side
+          for (int side = 0; side < 2; ++side) {
+            const double sg = side == 0 ? 1.0 : -1.0;
+            while (run[side] < 64 &&
+                   code_at(qx + sg * (run[side] + 1) * X.nx, qy + sg * (run[side] + 1) * X.ny) == kWhite)
+              ++run[side];
+          }
+          wm[e] = std::min(wm[e], run[0] + run[1] + 1.0);
         }
-        wm[e] = run[0] + run[1] + 1.0;
       }
       if (ok) {
         const double rp = std::max(wp[0], wp[1]) / std::max(std::min(wp[0], wp[1]), 0.5);
         const double rm = (wp[0] > wp[1] ? wm[0] / std::max(wm[1], 1.0) : wm[1] / std::max(wm[0], 1.0));
         if (rp >= 1.5 && rm >= 1.0 + 0.6 * (rp - 1.0)) continue;
+        // Or, on a short stretch, in pixels: the projected widths differ by at least 3 px (three times a
+        // width's +-1 px of quantisation, two borders) and the white follows most of the difference.
+        const double dp = std::fabs(wp[0] - wp[1]), dm = wp[0] > wp[1] ? wm[0] - wm[1] : wm[1] - wm[0];
+        if (dp >= 3.0 && dm >= 0.6 * dp) continue;
       }
       X.alive = false;
     }

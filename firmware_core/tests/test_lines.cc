@@ -992,3 +992,69 @@ TEST(Lines, CarpetRunningUpToARobotsLegCountsBesideALine) {
   ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
   EXPECT_EQ(lines_between(det, 30, 180), 0);
 }
+
+TEST(Lines, TheBallBesideALineHidesItsCarpetNotItsPaint) {
+  // The ball (any colour but the field's) stands beside a line over half its length: right against
+  // its border there, then with two carpet pixels between. Its carpet is hidden there, not missing: the
+  // line is found. Against the border beside the whole line it hides all the carpet on that side:
+  // nothing to judge the line by, and there is none.
+  const cmdash::Camera cam = ers7(220, 0.5, 0.15);
+  const auto line = render(cam, [](double x, double) { return std::fabs(x - 500) < 12.5 ? kWhite : kGreen; });
+  auto with_ball = [&](int u_lo, int u_hi, bool then_away) {
+    auto m = line;
+    for (int u = u_lo; u <= u_hi; ++u) {
+      int top = row_of_line(cam, 500, u);
+      while (top > 0 && m[static_cast<std::size_t>(top - 1) * kW + u] == kWhite) --top;
+      const int gap = then_away && u >= (u_lo + u_hi) / 2 ? 2 : 0;  // against the border, then two carpet pixels away
+      for (int v = std::max(0, top - gap - 8); v < top - gap; ++v) m[static_cast<std::size_t>(v) * kW + u] = kRed;
+    }
+    return m;
+  };
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  const auto part = with_ball(40, 150, true);
+  ASSERT_EQ(det.detect(view(part), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(lines_near_x(det, 500, 30), 1);
+  const auto all = with_ball(0, kW - 1, false);
+  ASSERT_EQ(det.detect(view(all), kClasses, cam), cmdash::LineStatus::Ok);
+  EXPECT_EQ(lines_near_x(det, 500, 30), 0);
+}
+
+TEST(Lines, ALineWideningTowardsTheCameraInARobotsBoxIsNoLeg) {
+  // A line running away from the camera, seen upright in the image wholly inside a robot's box that
+  // reaches the image's bottom (the robot's feet out of view): a leg would be as wide at its top as at
+  // its foot, this line widens towards the camera by the projected widths' difference (several pixels
+  // over a short stretch, a ratio under 1.5): a line seen past the robot. A white stripe of constant
+  // image width there is a leg.
+  const cmdash::Camera cam = ers7(220, 0.5, 0.0);
+  const double x0 = 290, x1 = 400;
+  const auto m = render(cam, [&](double x, double y) {
+    return std::fabs(y) < 12.5 && x > x0 && x < x1 ? kWhite : kGreen;
+  });
+  double u0, v0, u1, v1;
+  const double A[3] = {x0, 0, 0}, B[3] = {x1, 0, 0};
+  ASSERT_TRUE(cam.project(A, &u0, &v0));
+  ASSERT_TRUE(cam.project(B, &u1, &v1));
+  double w0 = 0, w1 = 0;
+  ASSERT_TRUE(cmdash::projected_line_width(cam, u0, v0, 0, 1, 25, &w0));
+  ASSERT_TRUE(cmdash::projected_line_width(cam, u1, v1, 0, 1, 25, &w1));
+  ASSERT_GT(w0 - w1, 3.0);
+  ASSERT_LT(w0 / w1, 1.5);
+  const cmdash::ImageBox box{static_cast<int>(u0) - 40, static_cast<int>(v1) - 60, static_cast<int>(u0) + 40, kH - 1};
+  cmdash::LineDetector det;
+  ASSERT_TRUE(det.init(kW, kH));
+  ASSERT_EQ(det.detect(view(m), kClasses, cam), cmdash::LineStatus::Ok);
+  ASSERT_EQ(det.detect(view(m), kClasses, cam, &box, 1), cmdash::LineStatus::Ok);
+  EXPECT_EQ(det.num_lines(), 1);
+  // The same stretch of white, as wide at its top as at its foot: a leg.
+  auto leg = m;
+  const int half = static_cast<int>(0.5 * (w0 + w1) / 2);
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      auto& c = leg[static_cast<std::size_t>(v) * kW + u];
+      if (c == kWhite) c = kGreen;
+      if (v >= v1 && v <= v0 && std::abs(u - static_cast<int>(u0)) <= half) c = kWhite;
+    }
+  ASSERT_EQ(det.detect(view(leg), kClasses, cam, &box, 1), cmdash::LineStatus::Ok);
+  EXPECT_EQ(det.num_lines(), 0);
+}
