@@ -29,7 +29,7 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
   // vertically adjacent green pixels, 2 sigma / sqrt(pi) for Gaussian noise), and the white pixels'
   // brightness (above the horizon white also labels walls and barriers, dim and unlit).
   std::uint8_t* yrows = &tplane_[0];
-  double sg = 0, sd = 0;
+  long sg = 0, sd = 0;  // integer sums (exact, as the doubles they replace were; cheaper per pixel)
   long ng = 0, nd = 0;
   int hist_all[256] = {0}, hist_rob[256] = {0};
   long nall = 0, nrob = 0;
@@ -39,9 +39,10 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
     const std::uint8_t* yn = v + 1 < height_ ? Y.row(v + 1) : yr;
     std::uint8_t* yrow = yrows + static_cast<std::size_t>(v) * width_;
     const int lo = row_lo_[v], hi = row_hi_[v];
-    for (int u = lo; u < hi; ++u) {
-      const std::uint8_t yy = yr[u * ch];
-      yrow[u] = yy;
+    if (ch == 1) {
+      std::memcpy(yrow + lo, yr + lo, static_cast<std::size_t>(std::max(hi - lo, 0)));
+    } else {
+      for (int u = lo; u < hi; ++u) yrow[u] = yr[u * ch];
     }
     // The statistics from every other row (plenty of pixels; half the time).
     for (int u = lo; u < hi && (v & 1) == 0; ++u) {
@@ -99,8 +100,8 @@ void LineDetector::thin_candidates(const Camera& cam, const ImageBox* occluders,
       break;
     }
   }
-  const double C = yw - sg / static_cast<double>(ng);
-  const double sigma = sd / static_cast<double>(nd) * 0.8862;
+  const double C = yw - static_cast<double>(sg) / static_cast<double>(ng);
+  const double sigma = static_cast<double>(sd) / static_cast<double>(nd) * 0.8862;
   stats_.thin_contrast = static_cast<float>(C);
   stats_.thin_noise = static_cast<float>(sigma);
   if (C < 4.0 * sigma || C < 4.0) return;  // white hardly brighter than the noise: no width to measure
