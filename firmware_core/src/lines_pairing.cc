@@ -1,5 +1,11 @@
 // Step 5: pairs of borders that are the two sides of one field line (docs/vision.md).
+#include "cmdash/lines_pairing.h"
 #include "lines_internal.h"
+
+static_assert(cmdash::line_steps::kCodeVoid == cmdash::kVoid && cmdash::line_steps::kCodeWhite == cmdash::kWhite &&
+                  cmdash::line_steps::kCodeGreen == cmdash::kGreen && cmdash::line_steps::kCodeOther == cmdash::kOther &&
+                  cmdash::line_steps::kCodeUnknown == cmdash::kUnknown,
+              "the step API's pixel codes are the detector's");
 
 namespace cmdash {
 
@@ -15,15 +21,35 @@ bool LineDetector::gap_bridgeable(double ax, double ay, double bx, double by) co
   return bad == 0;
 }
 
-void LineDetector::pair_pieces(const Camera& cam) {
-  const double cos_pair = std::cos(p_.pair_angle_deg * kDeg);
-  const float gmin = static_cast<float>(p_.min_green_fraction);
-  const int cap = static_cast<int>(pairs_.size());
-  for (int a = 0; a < n_pieces_; ++a) {
-    const Piece& A = pieces_[a];
+namespace line_steps {
+
+PairParams PairParams::from(const LineParams& p) {
+  PairParams q;
+  q.line_width_mm = p.line_width_mm;
+  q.pair_angle_deg = p.pair_angle_deg;
+  q.width_tolerance_px = p.width_tolerance_px;
+  q.width_tolerance_rel = p.width_tolerance_rel;
+  q.min_overlap_px = p.min_overlap_px;
+  q.min_green_fraction = p.min_green_fraction;
+  q.min_interior_white = p.min_interior_white;
+  return q;
+}
+
+void pair_borders(const PairParams& p, const PairInputs& in, PairOutputs* out) {
+  using Piece = LineDetector::Piece;
+  using Pair = LineDetector::Pair;
+  const Camera& cam = *in.camera;
+  auto code_at = [&in](double u, double v) { return in.codes.at(u, v); };
+  const double cos_pair = std::cos(p.pair_angle_deg * kDeg);
+  const float gmin = static_cast<float>(p.min_green_fraction);
+  const int cap = out->capacity;
+  out->n = 0;
+  out->overflow = false;
+  for (int a = 0; a < in.n_pieces; ++a) {
+    const Piece& A = in.pieces[a];
     if (A.kind != 0 || A.green < gmin) continue;
-    for (int b = a + 1; b < n_pieces_; ++b) {
-      const Piece& B = pieces_[b];
+    for (int b = a + 1; b < in.n_pieces; ++b) {
+      const Piece& B = in.pieces[b];
       if (B.kind != 0 || B.green < gmin) continue;
       const double dot = A.tx * B.tx + A.ty * B.ty;
       if (dot > -cos_pair) continue;
@@ -33,7 +59,7 @@ void LineDetector::pair_pieces(const Camera& cam) {
       const double lo = std::max(A.s0, std::min(b0, b1)), hi = std::min(A.s1, std::max(b0, b1));
       const double ov = hi - lo;
       const double lmin = std::min(A.s1 - A.s0, B.s1 - B.s0);
-      if (ov < p_.min_overlap_px || ov < 0.25 * lmin) continue;
+      if (ov < p.min_overlap_px || ov < 0.25 * lmin) continue;
       // Widths across the white between them, at both ends and the middle of the overlap.
       double err = 0;
       bool ok = true;
@@ -47,12 +73,12 @@ void LineDetector::pair_pieces(const Camera& cam) {
           break;
         }
         double w;
-        if (!projected_line_width(cam, px - 0.5 * d * A.nx, py - 0.5 * d * A.ny, A.tx, A.ty, p_.line_width_mm,
+        if (!projected_line_width(cam, px - 0.5 * d * A.nx, py - 0.5 * d * A.ny, A.tx, A.ty, p.line_width_mm,
                                   &w)) {
           ok = false;
           break;
         }
-        const double tol = std::max(p_.width_tolerance_px, p_.width_tolerance_rel * w);
+        const double tol = std::max(p.width_tolerance_px, p.width_tolerance_rel * w);
         if (std::fabs(d - w) > tol) ok = false;
         if (e == 2) err = std::fabs(d - w) / std::max(w, 1.0);
       }
@@ -73,13 +99,13 @@ void LineDetector::pair_pieces(const Camera& cam) {
             white += cde == kWhite;
           }
         }
-        if (total == 0 || white < p_.min_interior_white * total) continue;
+        if (total == 0 || white < p.min_interior_white * total) continue;
       }
-      if (n_pairs_ >= cap) {
-        stats_.overflow_pairs = true;
+      if (out->n >= cap) {
+        out->overflow = true;
         break;
       }
-      Pair& P = pairs_[n_pairs_++];
+      Pair& P = out->pairs[out->n++];
       P.a = a;
       P.b = b;
       P.lo = lo;
@@ -87,6 +113,22 @@ void LineDetector::pair_pieces(const Camera& cam) {
       P.score = err + (1 + dot) * 10;
     }
   }
+}
+
+}  // namespace line_steps
+
+void LineDetector::pair_pieces(const Camera& cam) {
+  line_steps::PairInputs in;
+  in.pieces = pieces_.data();
+  in.n_pieces = n_pieces_;
+  in.codes = line_steps::CodeView{code_.data(), width_, height_, stride_};
+  in.camera = &cam;
+  line_steps::PairOutputs out;
+  out.pairs = pairs_.data();
+  out.capacity = static_cast<int>(pairs_.size());
+  line_steps::pair_borders(line_steps::PairParams::from(p_), in, &out);
+  n_pairs_ = out.n;
+  stats_.overflow_pairs = stats_.overflow_pairs || out.overflow;
   stats_.pairs = n_pairs_;
 }
 
