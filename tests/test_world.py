@@ -25,12 +25,19 @@ def _kf_oracle(x, P, dt, a, qp, qv, z, R):
     k = max(0.0, 1 - a * dt / sp) if sp > 0 else 0.0
     h = 0.5 * dt * (1 + k)
     F = np.array([[1, 0, h, 0], [0, 1, 0, h], [0, 0, k, 0], [0, 0, 0, k]], float)
+    # The covariance's friction at the rms speed over the velocity's spread (docs/worldmodel.md).
+    rms = math.sqrt(sp**2 + max(0.0, P[2, 2] + P[3, 3]))
+    kc = max(0.0, 1 - a * dt / rms) if rms > 0 else 0.0
+    hc = 0.5 * dt * (1 + kc)
+    G = np.array([[1, 0, hc, 0], [0, 1, 0, hc], [0, 0, kc, 0], [0, 0, 0, kc]], float)
+    if kc == 0.0 and sp > 0:
+        G[0, 2] = G[1, 3] = 0.5 * sp / a
     Q = np.zeros((4, 4))
     for i in range(2):
         Q[i, i] = qp * dt + qv * dt**3 / 3
         Q[i + 2, i + 2] = qv * dt
         Q[i, i + 2] = Q[i + 2, i] = qv * dt**2 / 2
-    x, P = F @ x, F @ P @ F.T + Q
+    x, P = F @ x, G @ P @ G.T + Q
     H = np.eye(2, 4)
     S = H @ P @ H.T + R
     d = z - H @ x
@@ -298,3 +305,50 @@ def test_the_baseline_takes_each_teammate_sighting_once():
         pxx.append(wm.baseline()[1][0][0])
     assert pxx[1] > pxx[0]   # the repeat is no new reading: the filter only propagates
     assert pxx[2] < pxx[1]   # a new sighting updates it
+
+
+# ---- the sweep over seeds (the results table) ----
+
+def test_sweep_parses_seed_ranges_and_counts_ties_at_the_ceiling_apart():
+    from cmdash_tools.world.sweep import parse_seeds, tally
+
+    assert parse_seeds("300-303") == [300, 301, 302, 303]
+    assert parse_seeds("0,2-3,9") == [0, 2, 3, 9]
+
+    def row(ours, base, better):
+        return {"ball": {"within_300": ours}, "baseline": {"within_300": base},
+                "better_than_baseline": {"median": better, "p90": better, "within_300": ours > base}}
+
+    t = tally([row(1.0, 1.0, True), row(0.9, 0.8, False), row(0.95, 1.0, True)])
+    assert t == {"seeds": 3, "median": 2, "p90": 2, "within_300": 1, "within_300_tie_at_1": 1}
+
+
+def test_sweep_rows_are_what_eval_worldmodel_scores():
+    from cmdash_tools.world.sweep import run
+
+    sc = synth_scenario("figure6", 7)
+    assert run("figure6", 7) == score(sc, track(sc)["steps"])
+
+
+def test_with_every_filter_deleted_the_world_model_answers_what_it_last_knew():
+    cam = load_camera()
+    intr = np.array([cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy], float)
+    T = np.ascontiguousarray(camera_pose(240.0, 0.3, 0.0, x=60.0))
+    none8, none9, none4 = np.zeros((0, 8)), np.zeros((0, 9)), np.zeros((0, 4))
+    wm = _core.WorldModel()
+    for k in range(5):   # the ball seen 1 m ahead
+        wm.step(k / 30.0, np.zeros(3), None, intr, T, np.array([1000.0, 0.0]), none8, False, -1, None, none9, none4)
+    # The robot turns its back on it (out of view: state 3) until Table 1 deletes the filter.
+    back = np.array([0.0, 0.0, math.pi])
+    k = 5
+    while any(h["source"] != "teammate" and not h.get("last_known") for h in wm.hypotheses()) and k < 3000:
+        wm.step(k / 30.0, back, None, intr, T, None, none8, False, -1, None, none9, none4)
+        k += 1
+    assert k < 3000
+    sel = wm.selection()
+    assert sel["branch"] == "last_known"
+    h = sel["hypothesis"]
+    assert np.hypot(h["state"][0] - 1000.0, h["state"][1]) < 50.0
+    assert math.sqrt(max(np.linalg.eigvalsh(np.array(h["cov"])[:2, :2]))) > 1000.0
+    # Listed with the hypotheses, so the chosen ball is one of them.
+    assert [x["id"] for x in wm.hypotheses() if x.get("last_known")] == [h["id"]]
