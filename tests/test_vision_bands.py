@@ -25,6 +25,15 @@ def test_robots_by_body_separates_colours_and_false_detections():
     assert fr["false"] == 1 and fr["per_50_frames"] == 50.0
 
 
+def test_robots_by_body_untruncated_band_leaves_out_robots_cut_by_the_border():
+    cut = dict(_robot([0, 10, 20, 30], 600, "dark_grey"), truncated=True)
+    whole = dict(_robot([60, 10, 80, 30], 700, "dark_grey"), truncated=False)
+    det = {"robots": [_robot([60, 10, 80, 30], 705, team="red")]}
+    s = bands.score_robots_by_body([({"robots": [cut, whole]}, det)])["dark_grey"]
+    assert s["within"]["truth"] == 2 and s["within"]["recall"] == 0.5
+    assert s["untruncated_within"]["truth"] == 1 and s["untruncated_within"]["recall"] == 1.0
+
+
 def test_line_bands_attribute_items_by_range():
     near, far = _line(500, 900), _line(2000, 2500)
     far["image"] = [[10.0, 20.0], [60.0, 20.0]]

@@ -72,7 +72,8 @@ def score_robots_by_body(pairs, near_mm: float = NEAR_MM, iou_threshold: float =
     truth without it counts as white). Recall, team accuracy and distance error are over that
     colour's robots; precision counts that colour's matches against them plus the unmatched
     detections that overlap one of its robots (IoU > 0.1: a box badly fitted or split). Returns
-    {body: {"within": score_robots band, "beyond": ..., "precision_within": ..}}."""
+    {body: {"within": score_robots band, "beyond": ..., "untruncated_within": ...,
+    "overlapping_false_within": n}}."""
     if (near_mm, iou_threshold) == (NEAR_MM, IOU_THRESHOLD):
         frames = [by_body_frame(truth, det) for truth, det in pairs]
     else:
@@ -81,7 +82,10 @@ def score_robots_by_body(pairs, near_mm: float = NEAR_MM, iou_threshold: float =
     out = {}
     for body in BODY_COLOURS:
         fig = sum_robots([f[body][0] for f in frames], iou_threshold, near_mm)
+        # untruncated_within: the robots whose silhouette the image border does not cut, so that
+        # their ground contact is in view and their truth distance is that of their feet.
         out[body] = {"within": fig["within"], "beyond": fig["beyond"],
+                     "untruncated_within": fig["untruncated_within"],
                      "overlapping_false_within": sum(f[body][1] for f in frames)}
     return out
 
