@@ -35,6 +35,9 @@ class Case:
     notes: dict = field(default_factory=dict)
     baseline_repeats: int | None = None    # a slow baseline (seconds per call) measured in fewer repeats
     baseline_warmup: bool = True           # False: no untimed warm-up call of the baseline
+    # True: time ours and the baseline by this thread's CPU time (both single-threaded), not the
+    # wall clock, so other processes on a shared host do not count against either.
+    thread_cpu: bool = False
 
 
 def opencv_single_thread(fn: Callable[[], int]) -> Callable[[], int]:
@@ -68,12 +71,12 @@ def load_suites() -> None:
                 raise
 
 
-def _time_once(fn: Callable[[], int], min_time: float) -> tuple[float, int]:
-    """Seconds and items for running fn repeatedly for at least min_time."""
-    items, t0 = 0, time.perf_counter()
+def _time_once(fn: Callable[[], int], min_time: float, clock=time.perf_counter) -> tuple[float, int]:
+    """Seconds and items for running fn repeatedly for at least min_time (of `clock`)."""
+    items, t0 = 0, clock()
     while True:
         items += fn()
-        dt = time.perf_counter() - t0
+        dt = clock() - t0
         if dt >= min_time:
             return dt, items
 
@@ -84,11 +87,12 @@ def measure(case: Case, repeats: int = 5, min_time: float = 0.2) -> dict:
     case.run()  # warm caches and lazy imports
     if case.baseline and case.baseline_warmup:
         case.baseline()
+    clock = time.thread_time if case.thread_cpu else time.perf_counter
     for i in range(repeats):
-        dt, n = _time_once(case.run, min_time)
+        dt, n = _time_once(case.run, min_time, clock)
         ours.append(n / dt)
         if case.baseline and (case.baseline_repeats is None or i < case.baseline_repeats):
-            dt, n = _time_once(case.baseline, min_time)
+            dt, n = _time_once(case.baseline, min_time, clock)
             base.append(n / dt)
     r = {"name": case.name, "unit": case.unit, "ours": statistics.median(ours), "repeats": repeats}
     if base:

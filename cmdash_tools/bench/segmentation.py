@@ -8,7 +8,8 @@ copy in tests/data/tekkotsu) with Tekkotsu's 7general.tm and the minimum areas a
 of its default.col, as a bundle imported from them holds: without and with a correction (their own
 camera's distortion is unknown, so the rendered camera's tables stand in: the cost is the same),
 without and with the noise filter. Each case prints the core's split: CPU us a frame of classify,
-runs, union-find, regions, lists and merging (the differences of `Segmenter.profile`'s prefixes).
+runs, union-find, regions, lists and merging, each timed alone inside one call by the thread CPU
+clock, medians over many calls (`Segmenter.profile`), and the fused whole.
 """
 
 from __future__ import annotations
@@ -81,13 +82,14 @@ def _tekkotsu_setup():
     return None
 
 
-def split_of(seg, frames) -> dict:
-    """CPU us a frame of each step (the core's `profile`: best of 5 timings of cumulative prefixes)."""
-    cum = seg.profile(frames, passes=max(1, 100 // len(frames)), repeats=5)
-    out = {STEPS[0]: cum[0]}
-    for k in range(1, len(STEPS)):
-        out[STEPS[k]] = max(0.0, cum[k] - cum[k - 1])
-    out["total"] = cum[-1]
+def split_of(seg, frames, passes: int = 60) -> dict:
+    """CPU us a frame of each step alone and of the fused whole (the core's `profile`: each step
+    timed by the thread CPU clock inside one call, median over `passes` calls a frame, mean over
+    the frames). `steps_sum` is the steps run one after another; `total` is process() itself."""
+    t = seg.profile(frames, passes=passes)
+    out = {k: t[i] for i, k in enumerate(STEPS)}
+    out["steps_sum"] = sum(t[:len(STEPS)])
+    out["total"] = t[len(STEPS)]
     return {k: round(v, 1) for k, v in out.items()}
 
 
@@ -125,7 +127,7 @@ def _case(name: str, frames: np.ndarray, cells: np.ndarray, correction, ncls: in
     mem = memory_bytes(seg)
     return Case(name=name, run=ours, baseline=opencv_single_thread(theirs),
                 baseline_name="numpy lookups + cv2.connectedComponentsWithStats per class",
-                target_rate=TARGET_RATE, target_ratio=TARGET_RATIO,
+                target_rate=TARGET_RATE, target_ratio=TARGET_RATIO, thread_cpu=True,
                 notes={"memory_bytes": mem, "split_us": split,
                        "runs": float(np.mean(runs)), "regions": float(np.mean(regions)),
                        "listed_regions": float(np.mean(listed)),

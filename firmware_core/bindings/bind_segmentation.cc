@@ -19,6 +19,13 @@
 namespace cmdash_bind {
 namespace {
 
+// The calling thread's CPU time, microseconds (not charged for other processes on a shared host).
+double thread_us() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e6 * static_cast<double>(ts.tv_sec) + 1e-3 * static_cast<double>(ts.tv_nsec);
+}
+
 using Cells = nb::ndarray<const std::uint8_t, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
 using Frames = nb::ndarray<const std::uint8_t, nb::ndim<4>, nb::c_contig, nb::device::cpu>;
 
@@ -104,30 +111,40 @@ class PySegmenter {
     return total;
   }
 
-  // Per-step cost on these frames: CPU microseconds a frame of process_until(step) for each step,
-  // cumulative (classify, runs, connect, regions, lists, merge); the best of `repeats` passes of
-  // `passes` rounds each. Differences of neighbours are each step's share.
-  std::vector<double> profile(const Frames& frames, int passes, int repeats) {
+  // Per-step cost on these frames, CPU microseconds a frame: classify, runs, connect, regions,
+  // lists, merge (each step alone, Segmenter::process_profiled), then the fused process() whole.
+  // Each figure is the median over `passes` calls on one frame (thread CPU clock), averaged over
+  // the frames: medians shrug off the other processes' interruptions on a shared host.
+  std::vector<double> profile(const Frames& frames, int passes) {
     const std::size_t n = frames.shape(0), per = frames.shape(1) * frames.shape(2) * frames.shape(3);
     if (frames.shape(3) != 3 || n == 0) throw std::invalid_argument("frames must be N x H x W x 3, N >= 1");
-    std::vector<double> out;
-    for (int step = 0; step <= static_cast<int>(cmdash::SegStep::Merge); ++step) {
-      double best = 1e300;
-      for (int rep = 0; rep < std::max(1, repeats); ++rep) {
-        const auto t0 = std::clock();
-        for (int k = 0; k < std::max(1, passes); ++k)
-          for (std::size_t i = 0; i < n; ++i) {
-            const auto view = cmdash::make_view(frames.data() + i * per, static_cast<int>(frames.shape(2)),
-                                                static_cast<int>(frames.shape(1)), 3);
-            const auto s = seg_.process_until(view, table_, corr_.loaded() ? &corr_ : nullptr,
-                                              static_cast<cmdash::SegStep>(step));
-            if (s != cmdash::SegStatus::Ok) throw std::invalid_argument(cmdash::seg_status_name(s));
-          }
-        const double us = static_cast<double>(std::clock() - t0) / CLOCKS_PER_SEC * 1e6 /
-                          (static_cast<double>(n) * std::max(1, passes));
-        best = std::min(best, us);
+    const std::size_t reps = static_cast<std::size_t>(std::max(1, passes));
+    const cmdash::ColorCorrection* corr = corr_.loaded() ? &corr_ : nullptr;
+    std::vector<double> out(cmdash::kSegSteps + 1, 0.0);
+    std::vector<double> samples(reps);
+    auto median = [&samples] {
+      std::sort(samples.begin(), samples.end());
+      const std::size_t m = samples.size();
+      return m % 2 ? samples[m / 2] : 0.5 * (samples[m / 2 - 1] + samples[m / 2]);
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto view = cmdash::make_view(frames.data() + i * per, static_cast<int>(frames.shape(2)),
+                                          static_cast<int>(frames.shape(1)), 3);
+      std::vector<cmdash::SegStepTimes> t(reps);
+      for (std::size_t k = 0; k < reps; ++k) {
+        const auto s = seg_.process_profiled(view, table_, corr, t[k]);
+        if (s != cmdash::SegStatus::Ok) throw std::invalid_argument(cmdash::seg_status_name(s));
       }
-      out.push_back(best);
+      for (int step = 0; step < cmdash::kSegSteps; ++step) {
+        for (std::size_t k = 0; k < reps; ++k) samples[k] = 1e-3 * static_cast<double>(t[k].ns[static_cast<std::size_t>(step)]);
+        out[static_cast<std::size_t>(step)] += median() / static_cast<double>(n);
+      }
+      for (std::size_t k = 0; k < reps; ++k) {
+        const double t0 = thread_us();
+        seg_.process(view, table_, corr);
+        samples[k] = thread_us() - t0;
+      }
+      out[cmdash::kSegSteps] += median() / static_cast<double>(n);
     }
     return out;
   }
@@ -282,9 +299,9 @@ void bind_segmentation(nb::module_& m) {
            "Segment one H x W x 3 Y, U, V frame; returns the number of regions.")
       .def("process_many", &PySegmenter::process_many, nb::arg("frames"),
            "Segment each frame of an (N, H, W, 3) array; returns the total number of regions.")
-      .def("profile", &PySegmenter::profile, nb::arg("frames"), nb::arg("passes") = 20, nb::arg("repeats") = 5,
-           "CPU us a frame of each cumulative step prefix (classify, runs, connect, regions, lists, merge) on "
-           "(N, H, W, 3) frames: the best of `repeats` timings of `passes` rounds.")
+      .def("profile", &PySegmenter::profile, nb::arg("frames"), nb::arg("passes") = 50,
+           "CPU us a frame on (N, H, W, 3) frames: classify, runs, connect, regions, lists, merge (each step "
+           "alone), then the fused process() whole; medians over `passes` calls a frame, mean over the frames.")
       .def("process_class_map", &PySegmenter::process_class_map, nb::arg("class_map"),
            "Runs and regions from an existing H x W class map.")
       .def("class_map", &PySegmenter::class_map, "The last frame's class map (a copy), H x W uint8.")

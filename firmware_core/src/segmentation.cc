@@ -126,16 +126,20 @@ void Segmenter::run_steps(SegStep last) {
   }
   // Runs and their connection are one pass (each row is connected while it is in the cache).
   encode_runs(last >= SegStep::Connect);
-  num_regions_ = 0;
-  regions_dropped_ = 0;
-  class_head_.fill(-1);
-  class_count_.fill(0);
+  clear_regions();
   if (last < SegStep::Regions) return;
   extract_regions();
   if (last < SegStep::Lists) return;
   build_lists();
   if (last < SegStep::Merge) return;
   merge_by_density();
+}
+
+void Segmenter::clear_regions() {
+  num_regions_ = 0;
+  regions_dropped_ = 0;
+  class_head_.fill(-1);
+  class_count_.fill(0);
 }
 
 void Segmenter::extract_regions() {

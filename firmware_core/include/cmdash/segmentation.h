@@ -76,6 +76,12 @@ struct NoiseFilter {
 // process_until() stops after this step (benchmarks time each step as the difference of two
 // prefixes); process() runs them all.
 enum class SegStep { Classify = 0, Runs, Connect, Regions, Lists, Merge };
+constexpr int kSegSteps = 6;
+
+// Thread CPU nanoseconds of each step (indexed by SegStep) of one process_profiled() call.
+struct SegStepTimes {
+  std::array<std::int64_t, kSegSteps> ns{};
+};
 
 struct SegmenterParams {
   int width = 208;
@@ -127,6 +133,13 @@ class Segmenter {
   // per-class lists without density merging.
   SegStatus process_until(const ImageView& yuv, const ColorTable& table, const ColorCorrection* corr, SegStep last);
 
+  // process() with each step run alone (the fused steps one after another: classify the frame,
+  // encode every row, then connect every pair of rows) and timed by the thread's CPU clock, for
+  // benchmarks. The outputs equal process()'s (tested). Not for the robot's per-frame path: it
+  // reads the clock seven times.
+  SegStatus process_profiled(const ImageView& yuv, const ColorTable& table, const ColorCorrection* corr,
+                             SegStepTimes& times);
+
   // The class map of the last frame: width x height, one byte per pixel, owned by the Segmenter.
   ImageView class_map() const { return make_view(map_.data() + kMapFront, params_.width, params_.height, 1); }
 
@@ -163,6 +176,8 @@ class Segmenter {
   void clear_outputs();
   SegStatus check_inputs(const ImageView& yuv, const ColorTable& table, const ColorCorrection* corr) const;
   void run_steps(SegStep last);
+  void clear_regions();
+  void connect_all_rows();
   void encode_runs(bool connect);
   void filter_row_noise(int begin, int& end, int v);
   void connect_rows(int a, int a_end, int b, int b_end);
