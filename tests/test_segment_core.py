@@ -294,3 +294,21 @@ def test_bad_noise_filter_entry_is_one_line(cli, tmp_path):
     r = cli(["segment", "--tables", tmp_path / "b", tmp_path / "set", "-o", tmp_path / "seg"])
     assert r.exit_code == 1 and "noise_filter.min_burst" in r.stderr and "manifest.json" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "seg").exists()
+
+
+def test_profile_times_every_step_and_leaves_the_outputs_of_process(tekkotsu):
+    """The bench's split: a CPU time for each step alone and for process() itself; the segmenter's
+    outputs after profiling equal a plain process() of the same frame."""
+    from cmdash_tools.bench.segmentation import STEPS, split_of
+
+    cells, frames = tekkotsu
+    seg = make_segmenter(cells, 208, 160, min_area=[8] * 7, merge=[0.75] * 7, noise_filter=True)
+    t = seg.profile(np.stack(frames[:2]), passes=3)
+    assert len(t) == len(STEPS) + 1
+    assert all(x >= 0 for x in t) and t[0] > 0 and t[-1] > 0
+    split = split_of(seg, np.stack(frames[-1:]), passes=3)
+    assert set(split) == set(STEPS) | {"steps_sum", "total"}
+    profiled = _everything(seg)
+    fresh = make_segmenter(cells, 208, 160, min_area=[8] * 7, merge=[0.75] * 7, noise_filter=True)
+    fresh.process(frames[-1])
+    _assert_same(profiled, _everything(fresh))
