@@ -25,8 +25,12 @@ SegmenterParams sanitized(SegmenterParams p) {
   p.width = std::clamp(p.width, 1, 65535);
   p.height = std::clamp(p.height, 1, 65535);
   const long pixels = static_cast<long>(p.width) * p.height;
-  if (p.max_runs <= 0) p.max_runs = static_cast<int>(std::max(1L, pixels / 4));
-  if (p.max_regions <= 0) p.max_regions = std::max(1, p.max_runs / 2);
+  // A noisy frame (the varied renderer's Y noise of 6-8 levels, real speckle) can make more than
+  // W*H/4 runs: the rows past the capacity (the nearest ground, at the image bottom) then lose
+  // their regions. W*H/2 runs cover every frame seen so far; regions stay at W*H/8 (runs of real
+  // frames come three to a region), since a region costs five times a run.
+  if (p.max_runs <= 0) p.max_runs = static_cast<int>(std::max(1L, pixels / 2));
+  if (p.max_regions <= 0) p.max_regions = static_cast<int>(std::max(1L, pixels / 8));
   if (p.merge_max_regions < 0) p.merge_max_regions = 0;
   p.noise.max_run = std::max(0, p.noise.max_run);
   p.noise.min_burst = std::max(1, p.noise.min_burst);

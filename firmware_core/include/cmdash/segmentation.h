@@ -86,8 +86,8 @@ struct SegStepTimes {
 struct SegmenterParams {
   int width = 208;
   int height = 160;
-  int max_runs = 0;     // 0: width * height / 4 (8320 for the ERS-7's 208 x 160)
-  int max_regions = 0;  // 0: max_runs / 2
+  int max_runs = 0;     // 0: width * height / 2 (16,640 for the ERS-7's 208 x 160)
+  int max_regions = 0;  // 0: width * height / 8 (4,160)
   // A region of class c enters its class list only when area >= min_area[c] (pixels).
   std::array<int, kMaxClasses> min_area{};
   // CMVision's density merging: two regions of class c are merged when their joint area over the
