@@ -312,3 +312,15 @@ def test_profile_times_every_step_and_leaves_the_outputs_of_process(tekkotsu):
     fresh = make_segmenter(cells, 208, 160, min_area=[8] * 7, merge=[0.75] * 7, noise_filter=True)
     fresh.process(frames[-1])
     _assert_same(profiled, _everything(fresh))
+
+
+def test_default_capacity_holds_a_speckled_frame():
+    # Runs of three pixels everywhere: 70 a row, 11,200 a frame, more than W*H/4 (8,320, the old
+    # default, which dropped the bottom rows: the nearest ground) and under W*H/2 (16,640).
+    seg = _core.Segmenter(208, 160, 0, 0, [1, 1, 1, 1])
+    m = ((np.arange(208)[None, :] // 3 + np.arange(160)[:, None] // 3) % 4).astype(np.uint8)
+    seg.process_class_map(m)
+    assert not seg.overflow and seg.runs_dropped == 0
+    assert seg.num_runs == 70 * 160
+    runs = seg.runs()
+    assert max(y for _, _, y, _, _ in runs) == 159
